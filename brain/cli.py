@@ -1,0 +1,36 @@
+"""The ``brain`` command line: one group, one module per command family.
+
+Every command raises its package's own error class for bad input; ``main`` turns
+those into a single ``error: ...`` line and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from brain.errors import user_facing_errors
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="robot-brain")
+def cli() -> None:
+    """robot-brain: learn places from pictures and navigate to a goal picture."""
+
+
+def main() -> None:
+    try:
+        cli.main(standalone_mode=False)
+    except click.exceptions.Abort:
+        click.echo("aborted", err=True)
+        sys.exit(130)
+    except click.ClickException as exc:
+        exc.show()
+        sys.exit(exc.exit_code)
+    except user_facing_errors() as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        click.echo("interrupted", err=True)
+        sys.exit(130)
