@@ -1,0 +1,560 @@
+"""Server information packets: what the robot reports, decoded to typed values.
+
+The standard motor SIP (type 0x32 stopped, 0x33 moving) is laid out as ARIA's
+``ArRobot::processMotorPacket`` reads it; all multi-byte fields little-endian::
+
+    type  x:u16  y:u16  th:i16  lvel:i16  rvel:i16  battery:u8  stall_bumpers:u16
+    control:i16  flags:u16  compass:u8  sonar_count:u8  sonar_count x (index:u8 range:u16)
+    [grip_state:u8 anport:u8 analog:u8 digin:u8 digout:u8] [battery_x10:u16]
+    [charge_state:u8] [rot_vel_x10:i16] [fault_flags:u16]  ...
+
+x and y are 15-bit counters (bit 15 is masked off) that wrap around; only their
+differences mean anything, which ``OdometryTracker`` accumulates. The bracketed tail
+fields are sent by newer firmware and MobileSim; each is decoded when present.
+
+The module also holds the server side (``encode_sip``, ``encode_sync2_reply``,
+``encode_config``) so the fake robot and the client agree byte for byte.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+from body.arcos.packet import encode_packet
+from body.arcos.params import RobotParams
+from body.errors import PacketError
+
+SIP_STOPPED = 0x32
+SIP_MOVING = 0x33
+CONFIG_PACKET = 0x20
+SYNC2_REPLY = 0x02  # the SYNC2 reply echoes the command number before its strings
+
+POSITION_MODULUS = 0x8000  # x and y are 15-bit counters
+
+FLAG_MOTORS_ENABLED = 0x0001
+FLAG_SONAR_ARRAYS = 0x001E  # bits 1-4: one per sonar array
+FLAG_ESTOP = 0x0020
+
+STALL_LEFT = 0x0001
+STALL_RIGHT = 0x0100
+
+
+def is_sip(payload: bytes) -> bool:
+    """Any 0x3S packet counts as a SIP for the link watchdog (as in ARIA)."""
+    return bool(payload) and payload[0] & 0xF0 == 0x30
+
+
+def normalize_deg(angle_deg: float) -> float:
+    """The same angle in (-180, 180] [deg]."""
+    wrapped = math.fmod(angle_deg, 360.0)
+    if wrapped > 180.0:
+        wrapped -= 360.0
+    elif wrapped <= -180.0:
+        wrapped += 360.0
+    return wrapped
+
+
+class _PayloadReader:
+    """Reads little-endian fields off a payload, naming the packet when it runs short."""
+
+    def __init__(self, payload: bytes, what: str) -> None:
+        self._data = bytes(payload)
+        self._pos = 0
+        self._what = what
+
+    @property
+    def remaining(self) -> int:
+        return len(self._data) - self._pos
+
+    def _take(self, n: int, field: str) -> bytes:
+        if self.remaining < n:
+            raise PacketError(
+                f"{self._what} of {len(self._data)} bytes ends inside field {field!r} "
+                f"[{self._data[:12].hex(' ')}{' ..' if len(self._data) > 12 else ''}]"
+            )
+        chunk = self._data[self._pos : self._pos + n]
+        self._pos += n
+        return chunk
+
+    def u8(self, field: str) -> int:
+        return self._take(1, field)[0]
+
+    def u16(self, field: str) -> int:
+        return int.from_bytes(self._take(2, field), "little")
+
+    def i16(self, field: str) -> int:
+        return int.from_bytes(self._take(2, field), "little", signed=True)
+
+    def cstring(self, field: str) -> str:
+        end = self._data.find(b"\x00", self._pos)
+        if end < 0:
+            raise PacketError(f"{self._what}: field {field!r} has no NUL terminator")
+        text = self._data[self._pos : end].decode("latin-1")
+        self._pos = end + 1
+        return text
+
+    def rest(self) -> bytes:
+        return self._take(self.remaining, "rest")
+
+
+@dataclass(frozen=True)
+class SipPacket:
+    """One standard motor SIP. Positions stay in raw 15-bit units (feed them to an
+    ``OdometryTracker``); everything else is converted with the robot's parameters."""
+
+    sip_type: int  # 0x32 stopped, 0x33 moving
+    x_units: int  # 15-bit wrapping position counter [robot units]
+    y_units: int
+    theta_deg: float  # odometric heading, counter-clockwise, in (-180, 180] [deg]
+    left_vel_mm_s: float
+    right_vel_mm_s: float
+    battery_v: float  # [V], 0.1 V resolution
+    stall_bumpers: int  # raw: bit 0 left stall, 1-7 front bumpers, 8 right stall, 9-15 rear
+    control_heading_deg: float  # the firmware's heading setpoint [deg]
+    flags: int  # raw: bit 0 motors enabled, 1-4 sonar arrays, 5 e-stop
+    compass_deg: float  # [deg], 2-degree resolution; 0 without a compass
+    sonar: tuple[tuple[int, float], ...]  # (sonar number, range [mm]) fresh in this cycle
+    grip_state: int | None = None
+    analog_port: int | None = None
+    analog: int | None = None
+    digital_in: int | None = None
+    digital_out: int | None = None
+    battery_exact_v: float | None = None  # [V] from battery_x10
+    charge_state: int | None = None
+    rot_vel_deg_s: float | None = None  # firmware-computed rotational velocity [deg/s]
+    fault_flags: int | None = None
+    extra: bytes = b""  # fields past fault_flags, undecoded
+
+    @property
+    def moving(self) -> bool:
+        return self.sip_type & 0x0F == SIP_MOVING & 0x0F
+
+    @property
+    def motors_enabled(self) -> bool:
+        return bool(self.flags & FLAG_MOTORS_ENABLED)
+
+    @property
+    def sonar_enabled(self) -> bool:
+        return bool(self.flags & FLAG_SONAR_ARRAYS)
+
+    @property
+    def estop_pressed(self) -> bool:
+        return bool(self.flags & FLAG_ESTOP)
+
+    @property
+    def left_stalled(self) -> bool:
+        return bool(self.stall_bumpers & STALL_LEFT)
+
+    @property
+    def right_stalled(self) -> bool:
+        return bool(self.stall_bumpers & STALL_RIGHT)
+
+    @property
+    def stalled(self) -> bool:
+        return self.left_stalled or self.right_stalled
+
+    @property
+    def front_bumpers(self) -> int:
+        """One bit per front bumper segment, 1 = pressed."""
+        return (self.stall_bumpers >> 1) & 0x7F
+
+    @property
+    def rear_bumpers(self) -> int:
+        return (self.stall_bumpers >> 9) & 0x7F
+
+    @property
+    def vel_mm_s(self) -> float:
+        return (self.left_vel_mm_s + self.right_vel_mm_s) / 2.0
+
+
+def decode_sip(payload: bytes, params: RobotParams) -> SipPacket:
+    """Decode a motor SIP payload (type byte first); PacketError if it is not one."""
+    payload = bytes(payload)
+    if not payload or payload[0] not in (SIP_STOPPED, SIP_MOVING):
+        first = f"0x{payload[0]:02X}" if payload else "nothing"
+        raise PacketError(f"ARCOS SIP: type byte {first} is not 0x32 or 0x33")
+    read = _PayloadReader(payload, f"ARCOS SIP type 0x{payload[0]:02X}")
+    read.u8("type")
+    x_units = read.u16("x") & 0x7FFF
+    y_units = read.u16("y") & 0x7FFF
+    th_units = read.i16("th")
+    left = read.i16("l_vel") * params.vel_conv_factor
+    right = read.i16("r_vel") * params.vel_conv_factor
+    battery_v = read.u8("battery") / 10.0
+    stall_bumpers = read.u16("stall_bumpers")
+    control_units = read.i16("control")
+    flags = read.u16("flags")
+    compass_deg = 2.0 * read.u8("compass")
+    sonar_count = read.u8("sonar_count")
+    sonar = []
+    for _ in range(sonar_count):
+        number = read.u8("sonar_number")
+        sonar.append((number, read.u16("sonar_range") * params.range_conv_factor))
+
+    def degrees(units: int) -> float:
+        return normalize_deg(math.degrees(units * params.angle_conv_factor))
+
+    tail: dict[str, object] = {}
+    if read.remaining >= 5:
+        tail.update(
+            grip_state=read.u8("grip_state"),
+            analog_port=read.u8("anport"),
+            analog=read.u8("analog"),
+            digital_in=read.u8("digin"),
+            digital_out=read.u8("digout"),
+        )
+        if read.remaining >= 2:
+            tail["battery_exact_v"] = read.u16("battery_x10") / 10.0
+            if read.remaining >= 1:
+                tail["charge_state"] = read.u8("charge_state")
+                if read.remaining >= 2:
+                    tail["rot_vel_deg_s"] = read.i16("rot_vel") / 10.0
+                    if read.remaining >= 2:
+                        tail["fault_flags"] = read.u16("fault_flags")
+    tail["extra"] = read.rest()
+    return SipPacket(
+        sip_type=payload[0],
+        x_units=x_units,
+        y_units=y_units,
+        theta_deg=degrees(th_units),
+        left_vel_mm_s=left,
+        right_vel_mm_s=right,
+        battery_v=battery_v,
+        stall_bumpers=stall_bumpers,
+        control_heading_deg=degrees(control_units),
+        flags=flags,
+        compass_deg=compass_deg,
+        sonar=tuple(sonar),
+        **tail,  # type: ignore[arg-type]
+    )
+
+
+def _fit(value: float, low: int, high: int, field: str) -> int:
+    rounded = round(value)
+    if not low <= rounded <= high:
+        raise PacketError(f"ARCOS SIP: {field} = {value} does not fit {low}..{high}")
+    return rounded
+
+
+def encode_sip(
+    params: RobotParams,
+    *,
+    x_mm: float,
+    y_mm: float,
+    theta_deg: float,
+    battery_v: float,
+    left_vel_mm_s: float = 0.0,
+    right_vel_mm_s: float = 0.0,
+    motors_enabled: bool = False,
+    sonar_arrays: int = 0,
+    estop_pressed: bool = False,
+    left_stalled: bool = False,
+    right_stalled: bool = False,
+    front_bumpers: int = 0,
+    rear_bumpers: int = 0,
+    control_heading_deg: float | None = None,
+    compass_deg: float = 0.0,
+    sonar: Sequence[tuple[int, float]] = (),
+    moving: bool | None = None,
+    rot_vel_deg_s: float | None = None,
+    with_tail: bool = True,
+) -> bytes:
+    """Build the complete framed motor SIP a Pioneer would send for this state.
+
+    Positions wrap into the 15-bit counters; ``moving`` defaults to "a wheel turns";
+    ``control_heading_deg`` to the current heading; ``sonar_arrays`` sets flag bits
+    1-4 (1 = first array). ``rot_vel_deg_s`` defaults to the value ARIA derives from
+    the wheel speeds. ``with_tail`` adds the fields newer firmware sends after the
+    sonar readings (I/O, exact battery, charge state, rotational velocity, faults).
+    """
+    if moving is None:
+        moving = left_vel_mm_s != 0 or right_vel_mm_s != 0
+    if not 0 <= sonar_arrays <= 0x0F:
+        raise PacketError(f"ARCOS SIP: sonar_arrays {sonar_arrays} is not a 4-bit mask")
+    if len(sonar) > 255:
+        raise PacketError(f"ARCOS SIP: {len(sonar)} sonar readings, at most 255 fit")
+
+    def angle_units(angle_deg: float) -> int:
+        return round(math.radians(normalize_deg(angle_deg)) / params.angle_conv_factor)
+
+    flags = (FLAG_MOTORS_ENABLED if motors_enabled else 0) | (sonar_arrays << 1) | (FLAG_ESTOP if estop_pressed else 0)
+    stall_bumpers = (
+        (STALL_LEFT if left_stalled else 0)
+        | ((front_bumpers & 0x7F) << 1)
+        | (STALL_RIGHT if right_stalled else 0)
+        | ((rear_bumpers & 0x7F) << 9)
+    )
+    heading_setpoint = theta_deg if control_heading_deg is None else control_heading_deg
+    out = bytearray((SIP_MOVING if moving else SIP_STOPPED,))
+    out += (round(x_mm / params.dist_conv_factor) % POSITION_MODULUS).to_bytes(2, "little")
+    out += (round(y_mm / params.dist_conv_factor) % POSITION_MODULUS).to_bytes(2, "little")
+    out += angle_units(theta_deg).to_bytes(2, "little", signed=True)
+    for side, vel_mm_s in (("left velocity", left_vel_mm_s), ("right velocity", right_vel_mm_s)):
+        out += _fit(vel_mm_s / params.vel_conv_factor, -32768, 32767, side).to_bytes(2, "little", signed=True)
+    out.append(_fit(battery_v * 10.0, 0, 255, "battery x10"))
+    out += stall_bumpers.to_bytes(2, "little")
+    out += angle_units(heading_setpoint).to_bytes(2, "little", signed=True)
+    out += flags.to_bytes(2, "little")
+    out.append(round((compass_deg % 360.0) / 2.0) % 180)
+    out.append(len(sonar))
+    for number, range_mm in sonar:
+        out.append(_fit(number, 0, 255, "sonar number"))
+        out += min(0xFFFF, _fit(range_mm / params.range_conv_factor, 0, 10**9, "sonar range")).to_bytes(2, "little")
+    if with_tail:
+        if rot_vel_deg_s is None:
+            rot_vel_deg_s = math.degrees((right_vel_mm_s - left_vel_mm_s) / 2.0 * params.diff_conv_factor)
+        out += bytes(5)  # grip state, analog port, analog, digital in, digital out
+        out += _fit(battery_v * 10.0, 0, 0xFFFF, "battery x10").to_bytes(2, "little")
+        out.append(0)  # charge state: not charging
+        out += _fit(rot_vel_deg_s * 10.0, -32768, 32767, "rotational velocity x10").to_bytes(2, "little", signed=True)
+        out += bytes(2)  # fault flags: none
+    return encode_packet(bytes(out))
+
+
+class OdometryTracker:
+    """Turns the SIPs' wrapping 15-bit position counters into a continuous pose [mm].
+
+    As in ARIA, the first SIP sets the pose and later ones add their differences. A
+    difference is taken the short way round the 15-bit circle, so the robot may cross
+    a wrap in either direction as long as it moves less than half the counter range
+    (~13.7 m on a p2dx) between two SIPs. ARIA's own threshold is 0x1000 units; the
+    two agree for every step below it. Unlike ARIA, the first counter is read as the
+    position nearest the origin (-0x4000..0x3FFF units), so a robot that starts just
+    behind its origin reports a small negative position rather than ~27 m.
+    """
+
+    def __init__(self, params: RobotParams) -> None:
+        self._dist_conv = params.dist_conv_factor
+        self._last: tuple[int, int] | None = None
+        self.x_mm = 0.0
+        self.y_mm = 0.0
+        self.theta_deg = 0.0
+
+    @staticmethod
+    def _delta(now: int, before: int) -> int:
+        half = POSITION_MODULUS // 2
+        return (now - before + half) % POSITION_MODULUS - half
+
+    def update(self, sip: SipPacket) -> tuple[float, float, float]:
+        """Take one SIP; return the pose (x_mm, y_mm, theta_deg)."""
+        if self._last is None:
+            self.x_mm = self._delta(sip.x_units, 0) * self._dist_conv
+            self.y_mm = self._delta(sip.y_units, 0) * self._dist_conv
+        else:
+            self.x_mm += self._delta(sip.x_units, self._last[0]) * self._dist_conv
+            self.y_mm += self._delta(sip.y_units, self._last[1]) * self._dist_conv
+        self._last = (sip.x_units, sip.y_units)
+        self.theta_deg = sip.theta_deg
+        return self.pose
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return (self.x_mm, self.y_mm, self.theta_deg)
+
+    def reset(self) -> None:
+        """Forget the history: the next SIP sets the pose again (after a reconnect)."""
+        self._last = None
+
+
+@dataclass(frozen=True)
+class SonarReading:
+    range_mm: float
+    timestamp_s: float  # when the SIP carrying it arrived [s, process clock]
+
+
+class SonarMerger:
+    """Each SIP carries only the sonars fired since the last one; this keeps the latest
+    reading of every sonar number."""
+
+    def __init__(self) -> None:
+        self._readings: dict[int, SonarReading] = {}
+
+    def update(self, sip: SipPacket, timestamp_s: float) -> None:
+        for number, range_mm in sip.sonar:
+            self._readings[number] = SonarReading(range_mm, timestamp_s)
+
+    def readings(self) -> dict[int, SonarReading]:
+        return dict(self._readings)
+
+    def fresh(self, now_s: float, max_age_s: float) -> dict[int, float]:
+        """Ranges [mm] of the sonars heard within the last ``max_age_s`` [s]."""
+        return {
+            number: reading.range_mm
+            for number, reading in self._readings.items()
+            if now_s - reading.timestamp_s <= max_age_s
+        }
+
+
+@dataclass(frozen=True)
+class RobotIdentity:
+    """The SYNC2 reply: who answers on the port."""
+
+    name: str
+    robot_class: str
+    subclass: str
+
+
+def decode_sync2_reply(payload: bytes) -> RobotIdentity:
+    """Three NUL-terminated strings after the echoed 0x02: name, class, subclass."""
+    payload = bytes(payload)
+    if not payload or payload[0] != SYNC2_REPLY:
+        raise PacketError(f"ARCOS SYNC2 reply: payload [{payload[:8].hex(' ')}] does not start with 02")
+    read = _PayloadReader(payload[1:], "ARCOS SYNC2 reply")
+    return RobotIdentity(read.cstring("name"), read.cstring("class"), read.cstring("subclass"))
+
+
+def encode_sync2_reply(name: str, robot_class: str, subclass: str) -> bytes:
+    parts = [name, robot_class, subclass]
+    if any("\x00" in part for part in parts):
+        raise PacketError(f"ARCOS SYNC2 reply: {parts} contains a NUL character")
+    try:
+        body = b"".join(part.encode("latin-1") + b"\x00" for part in parts)
+    except UnicodeEncodeError:
+        raise PacketError(f"ARCOS SYNC2 reply: {parts} has characters outside Latin-1") from None
+    return encode_packet(bytes((SYNC2_REPLY,)) + body)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The CONFIG packet (0x20), fields in the order ARIA's
+    ``ArRobotConfigPacketReader`` reads them. Older firmware stops early: fields it
+    does not send are None."""
+
+    robot_type: str
+    subtype: str
+    serial_number: str
+    four_motors: int | None = None
+    rot_vel_top_deg_s: int | None = None
+    trans_vel_top_mm_s: int | None = None
+    rot_accel_top_deg_s2: int | None = None
+    trans_accel_top_mm_s2: int | None = None
+    pwm_max: int | None = None
+    name: str | None = None
+    sip_cycle_ms: int | None = None
+    host_baud: int | None = None  # baud code 0=9600 .. 4=115200
+    aux1_baud: int | None = None
+    has_gripper: int | None = None
+    front_sonar: int | None = None
+    rear_sonar: int | None = None
+    low_battery_dv: int | None = None  # [0.1 V]
+    rev_count: int | None = None
+    watchdog_ms: int | None = None
+    normal_motor_packets: int | None = None
+    stall_val: int | None = None
+    stall_count: int | None = None
+    joy_vel_mm_s: int | None = None
+    joy_rot_vel_deg_s: int | None = None
+    rot_vel_max_deg_s: int | None = None
+    trans_vel_max_mm_s: int | None = None
+    rot_accel_deg_s2: int | None = None
+    rot_decel_deg_s2: int | None = None
+    rot_kp: int | None = None
+    rot_kv: int | None = None
+    rot_ki: int | None = None
+    trans_accel_mm_s2: int | None = None
+    trans_decel_mm_s2: int | None = None
+    trans_kp: int | None = None
+    trans_kv: int | None = None
+    trans_ki: int | None = None
+    front_bumps: int | None = None
+    rear_bumps: int | None = None
+    has_charger: int | None = None
+    sonar_cycle_ms: int | None = None
+    reset_baud: int | None = None
+    gyro_type: int | None = None
+    drift_factor: int | None = None
+    aux2_baud: int | None = None
+    aux3_baud: int | None = None
+    ticks_mm: int | None = None
+    shutdown_voltage_dv: int | None = None  # [0.1 V]
+
+
+# (field, wire type) of the CONFIG packet in order: "s" NUL-terminated string,
+# "B" u8, "H" u16 little-endian.
+_CONFIG_WIRE: tuple[tuple[str, str], ...] = (
+    ("robot_type", "s"),
+    ("subtype", "s"),
+    ("serial_number", "s"),
+    ("four_motors", "B"),
+    ("rot_vel_top_deg_s", "H"),
+    ("trans_vel_top_mm_s", "H"),
+    ("rot_accel_top_deg_s2", "H"),
+    ("trans_accel_top_mm_s2", "H"),
+    ("pwm_max", "H"),
+    ("name", "s"),
+    ("sip_cycle_ms", "B"),
+    ("host_baud", "B"),
+    ("aux1_baud", "B"),
+    ("has_gripper", "H"),
+    ("front_sonar", "H"),
+    ("rear_sonar", "B"),
+    ("low_battery_dv", "H"),
+    ("rev_count", "H"),
+    ("watchdog_ms", "H"),
+    ("normal_motor_packets", "B"),
+    ("stall_val", "H"),
+    ("stall_count", "H"),
+    ("joy_vel_mm_s", "H"),
+    ("joy_rot_vel_deg_s", "H"),
+    ("rot_vel_max_deg_s", "H"),
+    ("trans_vel_max_mm_s", "H"),
+    ("rot_accel_deg_s2", "H"),
+    ("rot_decel_deg_s2", "H"),
+    ("rot_kp", "H"),
+    ("rot_kv", "H"),
+    ("rot_ki", "H"),
+    ("trans_accel_mm_s2", "H"),
+    ("trans_decel_mm_s2", "H"),
+    ("trans_kp", "H"),
+    ("trans_kv", "H"),
+    ("trans_ki", "H"),
+    ("front_bumps", "B"),
+    ("rear_bumps", "B"),
+    ("has_charger", "B"),
+    ("sonar_cycle_ms", "B"),
+    ("reset_baud", "B"),
+    ("gyro_type", "B"),
+    ("drift_factor", "H"),
+    ("aux2_baud", "B"),
+    ("aux3_baud", "B"),
+    ("ticks_mm", "H"),
+    ("shutdown_voltage_dv", "H"),
+)
+_CONFIG_REQUIRED = 3  # the three strings
+
+
+def decode_config(payload: bytes) -> RobotConfig:
+    payload = bytes(payload)
+    if not payload or payload[0] != CONFIG_PACKET:
+        raise PacketError(f"ARCOS CONFIG: payload [{payload[:8].hex(' ')}] does not start with 20")
+    read = _PayloadReader(payload[1:], "ARCOS CONFIG packet")
+    values: dict[str, object] = {}
+    for index, (name, kind) in enumerate(_CONFIG_WIRE):
+        size = {"B": 1, "H": 2}.get(kind, 1)
+        if index >= _CONFIG_REQUIRED and read.remaining < size:
+            break
+        if kind == "s":
+            values[name] = read.cstring(name)
+        elif kind == "B":
+            values[name] = read.u8(name)
+        else:
+            values[name] = read.u16(name)
+    return RobotConfig(**values)  # type: ignore[arg-type]
+
+
+def encode_config(config: RobotConfig) -> bytes:
+    """The framed CONFIG packet; fields from the first None on are left out."""
+    out = bytearray((CONFIG_PACKET,))
+    for name, kind in _CONFIG_WIRE:
+        value = getattr(config, name)
+        if value is None:
+            break
+        if kind == "s":
+            out += str(value).encode("latin-1") + b"\x00"
+        elif kind == "B":
+            out.append(_fit(value, 0, 0xFF, f"CONFIG {name}"))
+        else:
+            out += _fit(value, 0, 0xFFFF, f"CONFIG {name}").to_bytes(2, "little")
+    return encode_packet(bytes(out))
