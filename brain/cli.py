@@ -19,6 +19,16 @@ def cli() -> None:
     """robot-brain: learn places from pictures and navigate to a goal picture."""
 
 
+def _register_commands() -> None:
+    from brain.commands.memory import memory
+
+    for command in (memory,):
+        cli.add_command(command)
+
+
+_register_commands()
+
+
 def main() -> None:
     try:
         cli.main(standalone_mode=False)

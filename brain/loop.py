@@ -1,0 +1,203 @@
+"""The Brain: a fixed-period cycle of named stages (thesis figure 12, ARIA's sync list).
+
+    sensors -> behaviours -> resolve -> body
+
+Sensor threads have already written their readings into Memory; each cycle the
+Brain ticks the safety behaviours and the current mode's behaviours, picks the
+strongest motion wish, and starts, pre-empts or polls the body's action. Nothing
+here blocks: a cycle that takes longer than the period is logged as an overrun.
+
+When a dataset recorder is attached (training), the picture taken before each
+action is the first camera frame newer than the end of the previous action; the
+picture file is written when the action starts and its log row when it ends.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Callable, Protocol, Sequence
+
+from behaviors.base import ActionResult, Behaviour, MotionRequest, Status
+from behaviors.resolver import preempts, strongest_request
+from memory import names
+from memory.clock import Clock
+from memory.dataset import DatasetWriter, PendingRecord
+from memory.store import Memory
+
+log = logging.getLogger("brain")
+
+
+class ActionBody(Protocol):
+    """What the Brain needs of the body controller."""
+
+    def start_action(self, distance_mm: float, rotation_deg: float, timeout_s: float) -> None: ...
+
+    def poll_action(self) -> tuple[str, float, float] | None:
+        """(outcome, distance_mm, rotation_deg) once the action has ended."""
+
+    def stop(self) -> None: ...
+
+
+@dataclass
+class RunningAction:
+    request: MotionRequest
+    started_s: float
+    pending_record: PendingRecord | None
+    preempted_by: MotionRequest | None = None
+
+
+class Brain:
+    def __init__(
+        self,
+        clock: Clock,
+        memory: Memory,
+        body: ActionBody,
+        safety: Sequence[Behaviour] = (),
+        period_s: float = 0.1,
+        settle_s: float = 0.0,
+    ) -> None:
+        self.clock = clock
+        self.memory = memory
+        self.body = body
+        self.safety = list(safety)
+        self.period_s = period_s
+        self.settle_s = settle_s  # wait this long after an action before the next picture counts
+        self.mode = "idle"
+        self.mode_behaviours: list[Behaviour] = []
+        self.recorder: DatasetWriter | None = None
+        self.running: RunningAction | None = None
+        self.last_action_end_s = -1e9
+        self.cycles = 0
+        self.overruns = 0
+        self.results: list[ActionResult] = []
+        self.result_listeners: list[Callable[[ActionResult], None]] = []
+        self._stop_requested = False
+
+    # -- modes ---------------------------------------------------------------
+    def set_mode(self, mode: str, behaviours: Sequence[Behaviour], recorder: DatasetWriter | None = None) -> None:
+        """Training, testing and teleop are exclusive: the old mode's behaviours stop."""
+        for behaviour in self.mode_behaviours:
+            behaviour.stop(f"mode changed to {mode}")
+        if self.running is not None and self.running.request.source not in {b.name for b in self.safety}:
+            self.body.stop()
+        self.mode = mode
+        self.mode_behaviours = list(behaviours)
+        self.recorder = recorder
+
+    def mode_finished(self) -> bool:
+        return bool(self.mode_behaviours) and all(
+            b.status in (Status.SUCCESS, Status.FAILURE) for b in self.mode_behaviours
+        ) and self.running is None
+
+    # -- the cycle -------------------------------------------------------------
+    def cycle(self) -> None:
+        started = self.clock.now()
+        requests = self._stage_behaviours()
+        chosen = strongest_request(requests)
+        self._stage_body(chosen)
+        self.cycles += 1
+        elapsed = self.clock.now() - started
+        if elapsed > self.period_s:
+            self.overruns += 1
+            log.warning("brain cycle %d overran: %.0f ms > %.0f ms", self.cycles, elapsed * 1e3, self.period_s * 1e3)
+
+    def _stage_behaviours(self) -> list[MotionRequest | None]:
+        statuses = {}
+        for behaviour in self.safety:
+            behaviour.tick()
+            statuses[behaviour.name] = behaviour.status.value
+        for behaviour in self.mode_behaviours:
+            if behaviour.status in (Status.INVALID, Status.RUNNING):
+                behaviour.tick()
+            statuses[behaviour.name] = behaviour.status.value
+        self.memory.put(names.BEHAVIOUR_STATUS, statuses)
+        return [b.request for b in self.safety + self.mode_behaviours if b.status is Status.RUNNING]
+
+    def _stage_body(self, chosen: MotionRequest | None) -> None:
+        if self.running is not None:
+            if preempts(chosen, self.running.request) and self.running.preempted_by is None:
+                self.running.preempted_by = chosen
+                self.body.stop()
+            ended = self.body.poll_action()
+            if ended is not None:
+                self._finish(*ended)
+            return
+        if chosen is None:
+            return
+        if chosen.is_stop:
+            self.body.stop()
+            self._deliver(ActionResult(chosen, "done", 0.0, 0.0, self.clock.now(), self.clock.now()))
+            return
+        pending = None
+        if self.recorder is not None:
+            frame = self.memory.latest(names.CAMERA_FRAME)
+            if frame is None or frame.timestamp <= self.last_action_end_s + self.settle_s:
+                return  # wait for the picture before the action
+            pose = self.memory.latest(names.ROBOT_POSE)
+            pending = self.recorder.begin(frame.value, frame.timestamp, pose.value if pose else (0.0, 0.0, 0.0))
+        self.running = RunningAction(chosen, self.clock.now(), pending)
+        self.memory.put(names.BODY_MOTION, chosen)
+        self.body.start_action(chosen.distance_mm, chosen.rotation_deg, chosen.timeout_s)
+
+    def _finish(self, outcome: str, distance_mm: float, rotation_deg: float) -> None:
+        running = self.running
+        assert running is not None
+        if running.preempted_by is not None and outcome in ("done", "stopped"):
+            outcome = "obstacle" if running.preempted_by.action == "obstacle" else "preempted"
+        now = self.clock.now()
+        result = ActionResult(running.request, outcome, distance_mm, rotation_deg, running.started_s, now)
+        if running.pending_record is not None and self.recorder is not None:
+            self.recorder.finish(running.pending_record, running.request.action, outcome)
+            self.memory.put(names.DATASET_SIZE, len(self.recorder))
+        self.running = None
+        self.last_action_end_s = now
+        self.memory.put(names.BODY_MOTION, None)
+        self._deliver(result)
+
+    def _deliver(self, result: ActionResult) -> None:
+        self.results.append(result)
+        self.memory.put(names.BODY_RESULT, result)
+        for behaviour in self.safety + self.mode_behaviours:
+            behaviour.on_result(result)
+        for listener in self.result_listeners:
+            listener(result)
+
+    # -- running ---------------------------------------------------------------
+    def request_stop(self) -> None:
+        """Safe from a signal handler: only records the wish; the loop acts."""
+        self._stop_requested = True
+        self.clock.notify()
+
+    def run(self, until: Callable[[], bool] | None = None, max_cycles: int | None = None,
+            on_cycle: Callable[[], None] | None = None) -> None:
+        """Cycle at the fixed period until ``until()`` is true, a stop was requested,
+        or ``max_cycles`` ran. A stop request or an exception stops the motors; the
+        other two leave a running action running for the next ``run``."""
+        next_cycle = self.clock.now()
+        try:
+            while not self._stop_requested:
+                if until is not None and until():
+                    break
+                if max_cycles is not None and self.cycles >= max_cycles:
+                    break
+                self.cycle()
+                if on_cycle is not None:
+                    on_cycle()
+                next_cycle += self.period_s
+                delay = next_cycle - self.clock.now()
+                if delay < 0:
+                    next_cycle = self.clock.now()
+                    delay = 0.0
+                self.clock.wait_for(lambda: self._stop_requested, delay)
+        except BaseException:
+            self.halt()
+            raise
+        if self._stop_requested:
+            self.halt()
+
+    def halt(self) -> None:
+        self.body.stop()
+        if self.running is not None:
+            ended = self.body.poll_action()
+            self._finish(*(ended or ("stopped", 0.0, 0.0)))

@@ -1,0 +1,853 @@
+"""The memory's on-disk log: every entry ever put, in SQLite, queryable afterwards.
+
+Thesis 4.2: "all the data stored during robot operation will be saved". ``Memory``
+appends each entry here; a writer thread turns it into one row and commits in
+batches, so a put never waits for the disk.
+
+Layout, next to the log file (default ``robot-brain-data/memory/memory.sqlite``)::
+
+    memory.sqlite            the current file (WAL mode, so readers never block it)
+    memory.1.sqlite ...      rotated files, 1 = newest; at most ``keep_files`` kept
+    pictures/memory-000007/  the PNG files of the file whose generation is 7
+
+Each file holds three tables:
+
+* ``entries(id, run, name, timestamp, kind, type, value)``: ``timestamp`` [s] on the
+  clock of the run, ``type`` the Python type of the value, ``value`` JSON text whose
+  meaning ``kind`` gives: ``json`` (numbers, strings, lists, dicts, dataclasses as
+  objects of their fields), ``array`` (``{"dtype", "shape", "data"}``), ``picture``
+  (the PNG file's path relative to the log's folder) or ``repr`` (the ``repr`` of a
+  value JSON cannot hold). Pictures nested inside a value become
+  ``{"$picture": path}``.
+* ``runs(run, started_wall_s, wall_offset_s, clock)``: one row per process that
+  wrote; ``wall_offset_s`` [s] turns a timestamp into Unix time when the clock was
+  the real one (None for simulated time, whose seconds are not wall time).
+* ``meta(key, value)``: the format name and the file's generation (which pictures
+  folder is its own).
+
+When the current file and its pictures exceed ``max_bytes`` the writer closes it,
+shifts ``memory.k.sqlite`` to ``memory.k+1.sqlite`` (deleting the oldest and its
+pictures beyond ``keep_files``) and starts a new file. A log has one writer at a time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import json
+import math
+import os
+import queue
+import re
+import shutil
+import sqlite3
+import threading
+import time
+from contextlib import closing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterator, Mapping
+
+import cv2
+import numpy as np
+
+from memory.clock import Clock, RealClock
+from memory.errors import MemoryStoreError
+from memory.store import Entry
+
+LOG_FORMAT = "robot-brain memory log 1"
+DEFAULT_LOG_PATH = Path("robot-brain-data") / "memory" / "memory.sqlite"
+DEFAULT_MAX_BYTES = 256 * 1024 * 1024  # [bytes] per file, pictures included
+DEFAULT_KEEP_FILES = 4  # rotated files kept besides the current one
+DEFAULT_MAX_QUEUED_BYTES = 64 * 1024 * 1024  # [bytes] waiting for the writer before append() blocks
+ENTRY_OVERHEAD_BYTES = 256  # [bytes] counted per queued entry besides its arrays
+PICTURES_DIR = "pictures"
+BATCH_ENTRIES = 256  # rows per transaction at most
+MIN_PICTURE_ELEMENTS = 1024  # a grey/RGBA uint8 array this big is a picture, not a list
+_MAX_DEPTH = 32  # nesting beyond this is logged as repr (cycles, pathological values)
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS runs (
+    run INTEGER PRIMARY KEY,
+    started_wall_s REAL NOT NULL,
+    wall_offset_s REAL,
+    clock TEXT NOT NULL
+);
+CREATE TABLE IF NOT EXISTS entries (
+    id INTEGER PRIMARY KEY,
+    run INTEGER NOT NULL,
+    name TEXT NOT NULL,
+    timestamp REAL NOT NULL,
+    kind TEXT NOT NULL,
+    type TEXT NOT NULL,
+    value TEXT NOT NULL
+);
+CREATE INDEX IF NOT EXISTS entries_by_name ON entries (name, run, timestamp);
+"""
+
+
+def rotated_path(path: Path, index: int) -> Path:
+    """``memory.sqlite`` -> ``memory.<index>.sqlite``."""
+    return path.with_name(f"{path.stem}.{index}{path.suffix}")
+
+
+def wall_offset_s(clock: Clock | None) -> float | None:
+    """Seconds [s] to add to the clock's time to get Unix time, or None when the
+    clock's seconds are not wall-clock seconds (simulated or manual time)."""
+    if isinstance(clock, RealClock):
+        return time.time() - clock.now()
+    return None
+
+
+# --------------------------------------------------------------------------- values
+
+
+def is_picture(array: np.ndarray) -> bool:
+    """H x W x 3 uint8 (a BGR frame) always; grey or 4-channel uint8 when big."""
+    if array.dtype != np.uint8 or array.size == 0:
+        return False
+    if array.ndim == 3 and array.shape[2] == 3:
+        return True
+    grey_or_rgba = array.ndim == 2 or (array.ndim == 3 and array.shape[2] in (1, 4))
+    return grey_or_rgba and array.size >= MIN_PICTURE_ELEMENTS
+
+
+class ValueEncoder:
+    """Turns one value into (kind, JSON text), saving its pictures through
+    ``save_picture(array) -> path relative to the log's folder``."""
+
+    def __init__(self, save_picture: Callable[[np.ndarray], str]) -> None:
+        self._save_picture = save_picture
+
+    def encode(self, value: Any) -> tuple[str, str]:
+        if isinstance(value, np.ndarray):
+            if is_picture(value):
+                return "picture", json.dumps(self._save_picture(value))
+            data = {"dtype": str(value.dtype), "shape": list(value.shape), "data": self._array_data(value, 0)}
+            return "array", json.dumps(data)
+        plain = self.jsonable(value, 0)
+        if isinstance(plain, dict) and list(plain) == ["$repr"] and not isinstance(value, dict):
+            return "repr", json.dumps(plain["$repr"])
+        return "json", json.dumps(plain)
+
+    def jsonable(self, value: Any, depth: int) -> Any:
+        if value is None or isinstance(value, (bool, int, float, str)):
+            return value
+        if depth > _MAX_DEPTH:
+            return {"$repr": _short_repr(value)}
+        if isinstance(value, np.generic):
+            return self.jsonable(value.item(), depth + 1)
+        if isinstance(value, np.ndarray):
+            if is_picture(value):
+                return {"$picture": self._save_picture(value)}
+            return self._array_data(value, depth)
+        if isinstance(value, enum.Enum):
+            return value.name
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            return {f.name: self.jsonable(getattr(value, f.name), depth + 1) for f in dataclasses.fields(value)}
+        if isinstance(value, dict):
+            return {
+                key if isinstance(key, str) else str(key): self.jsonable(item, depth + 1)
+                for key, item in value.items()
+            }
+        if isinstance(value, (list, tuple, set, frozenset)):
+            return [self.jsonable(item, depth + 1) for item in value]
+        if isinstance(value, os.PathLike):
+            return os.fspath(value)
+        return {"$repr": _short_repr(value)}
+
+    def _array_data(self, array: np.ndarray, depth: int) -> Any:
+        if array.dtype.kind in "biufU":
+            return array.tolist()
+        return self.jsonable(array.tolist(), depth + 1)
+
+
+def _short_repr(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 10_000 else text[:10_000] + "..."
+
+
+def decode_value(kind: str, text: str, folder: Path) -> Any:
+    """The stored value back as Python: JSON data, an ndarray, or a picture read
+    from its PNG file (BGR uint8)."""
+    data = json.loads(text)
+    if kind == "array":
+        return np.array(data["data"], dtype=data["dtype"]).reshape(data["shape"])
+    if kind == "picture":
+        path = folder / data
+        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if image is None:
+            raise MemoryStoreError(f"{path}: picture missing or unreadable (was the log's pictures folder moved?)")
+        return image
+    return data
+
+
+# --------------------------------------------------------------------------- rows
+
+
+@dataclass(frozen=True)
+class LogRow:
+    """One stored entry as read back from a log file."""
+
+    file: Path  # the SQLite file holding the row
+    run: int
+    id: int
+    name: str
+    timestamp: float  # [s] on the run's clock
+    kind: str
+    type: str  # Python type name of the value that was put
+    text: str  # the stored JSON text
+    wall_offset_s: float | None  # [s] of the run; None for simulated time
+
+    @property
+    def wall_time_s(self) -> float | None:
+        """Unix time [s] of the entry, when the run used the real clock."""
+        return None if self.wall_offset_s is None else self.timestamp + self.wall_offset_s
+
+    @property
+    def picture_path(self) -> Path | None:
+        return self.file.parent / json.loads(self.text) if self.kind == "picture" else None
+
+    def value(self) -> Any:
+        return decode_value(self.kind, self.text, self.file.parent)
+
+
+@dataclass(frozen=True)
+class NameSummary:
+    name: str
+    count: int
+    first_s: float  # [s] oldest timestamp
+    last_s: float  # [s] newest timestamp
+
+
+@dataclass(frozen=True)
+class LogRun:
+    run: int
+    started_wall_s: float  # [s] Unix time the writer opened the log
+    wall_offset_s: float | None
+    clock: str  # class name of the clock that stamped the entries
+    count: int
+    first_s: float | None
+    last_s: float | None
+
+
+def _log_error(path: Path, exc: BaseException) -> MemoryStoreError:
+    reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return MemoryStoreError(
+        f"{path}: not a readable memory log ({reason}); move it aside or give another log path"
+    )
+
+
+def _check_format(conn: sqlite3.Connection, path: Path) -> int:
+    """Validate one open file; return its generation."""
+    try:
+        tables = {row[0] for row in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        meta = dict(conn.execute("SELECT key, value FROM meta").fetchall()) if "meta" in tables else {}
+    except sqlite3.Error as exc:
+        raise _log_error(path, exc) from exc
+    found = meta.get("format")
+    if found != LOG_FORMAT and str(found).startswith(LOG_FORMAT.rsplit(" ", 1)[0]):
+        raise MemoryStoreError(f"{path}: a memory log of another format ({found!r}, this is {LOG_FORMAT!r}); use the robot-brain that wrote it")
+    if found != LOG_FORMAT or not {"entries", "runs"} <= tables or not str(meta.get("generation", "")).isdigit():
+        raise MemoryStoreError(f"{path}: an SQLite file but not a robot-brain memory log; give another log path")
+    return int(meta["generation"])
+
+
+def _connect_read(path: Path) -> tuple[sqlite3.Connection, int]:
+    # Read-write (never create) when allowed: the last connection to close then
+    # tidies the -wal/-shm files away, which a read-only one cannot.
+    uri = path.resolve().as_uri()
+    try:
+        try:
+            conn = sqlite3.connect(f"{uri}?mode=rw", uri=True)
+        except sqlite3.OperationalError:
+            conn = sqlite3.connect(f"{uri}?mode=ro", uri=True)
+    except sqlite3.Error as exc:
+        raise _log_error(path, exc) from exc
+    try:
+        return conn, _check_format(conn, path)
+    except BaseException:
+        conn.close()
+        raise
+
+
+def _fetchall(path: Path, conn: sqlite3.Connection, sql: str, args: list | tuple = ()) -> list[tuple]:
+    try:
+        return conn.execute(sql, args).fetchall()
+    except sqlite3.Error as exc:
+        raise _log_error(path, exc) from exc
+
+
+_GLOB_CHARS = re.compile(r"[*?\[]")
+_READ_ATTEMPTS = 4  # tries of a summary when a rotation moves the files under it
+
+
+class MemoryLogArchive:
+    """Read side of a log: the current file and its rotated predecessors.
+
+    Never writes, so it can look into the log of a brain that is running (WAL mode
+    lets it read what was committed while the writer goes on). A rotation can move
+    files under a reader: summaries then start again on the new files; a query that
+    has already returned rows stops with a ``MemoryStoreError`` saying so.
+    """
+
+    def __init__(self, path: str | os.PathLike = DEFAULT_LOG_PATH) -> None:
+        self.path = Path(path)
+
+    def rotated(self) -> dict[int, Path]:
+        """Rotated files by index (1 = the newest)."""
+        found: dict[int, Path] = {}
+        head, tail = f"{self.path.stem}.", self.path.suffix
+        try:
+            names = os.listdir(self.path.parent)
+        except OSError:
+            names = []
+        for name in names:
+            if name.startswith(head) and name.endswith(tail):
+                middle = name[len(head) : len(name) - len(tail)]
+                if middle.isdigit():
+                    found[int(middle)] = self.path.with_name(name)
+        return found
+
+    def files(self) -> list[Path]:
+        """Existing files, oldest first (``memory.N.sqlite`` ... ``memory.sqlite``)."""
+        rotated = self.rotated()
+        ordered = [rotated[index] for index in sorted(rotated, reverse=True)]
+        if self.path.exists():
+            ordered.append(self.path)
+        return ordered
+
+    def _snapshot(self) -> list[tuple[Path, int]]:
+        """The files with their inodes: a rotation changes these."""
+        found = []
+        for path in self.files():
+            try:
+                found.append((path, path.stat().st_ino))
+            except OSError:
+                pass
+        return found
+
+    def _checked_files(self) -> tuple[list[Path], list[tuple[Path, int]]]:
+        for attempt in range(_READ_ATTEMPTS):
+            snapshot = self._snapshot()
+            if not snapshot:
+                raise MemoryStoreError(
+                    f"{self.path}: no memory log here; give the log a brain wrote with --log PATH"
+                )
+            try:
+                for path, _ in snapshot:
+                    conn, _ = _connect_read(path)
+                    conn.close()
+                return [path for path, _ in snapshot], snapshot
+            except MemoryStoreError:
+                if attempt + 1 == _READ_ATTEMPTS or self._snapshot() == snapshot:
+                    raise
+        raise AssertionError("unreachable")
+
+    def _each_file(self, files: list[Path]) -> Iterator[tuple[Path, sqlite3.Connection]]:
+        # A rotation during the walk can show one file under two names: its
+        # generation tells them apart.
+        seen: set[int] = set()
+        for path in files:
+            try:
+                conn, generation = _connect_read(path)
+            except MemoryStoreError:
+                if not path.exists():
+                    continue  # rotated away since listed: its rows are under the next name
+                raise
+            with closing(conn):
+                if generation in seen:
+                    continue
+                seen.add(generation)
+                yield path, conn
+
+    def _summarise(self, read: Callable[[Path, sqlite3.Connection], None], reset: Callable[[], None]) -> None:
+        """Run ``read`` on every file; start again (after ``reset``) if a rotation
+        moved the files meanwhile."""
+        for attempt in range(_READ_ATTEMPTS):
+            files, snapshot = self._checked_files()
+            try:
+                for path, conn in self._each_file(files):
+                    read(path, conn)
+                return
+            except MemoryStoreError:
+                if attempt + 1 == _READ_ATTEMPTS or self._snapshot() == snapshot:
+                    raise
+                reset()
+
+    def query(
+        self,
+        name: str | None = None,
+        since: float | None = None,
+        until: float | None = None,
+        limit: int | None = None,
+        run: int | None = None,
+        newest: bool = False,
+    ) -> Iterator[LogRow]:
+        """Rows in time order, across rotated files.
+
+        ``name``: exact, or a glob (``sonar.*``); None = every name. ``since`` /
+        ``until`` [s]: inclusive bounds on the timestamp. ``run``: one run (None:
+        all, in the order they were written). ``limit``: at most that many rows, the
+        oldest ones, or the newest ones (still in time order) with ``newest``.
+        Bad or corrupt files raise ``MemoryStoreError`` before any row is returned.
+        """
+        files, snapshot = self._checked_files()
+        where, params = [], []
+        if name is not None:
+            where.append("e.name GLOB ?" if _GLOB_CHARS.search(name) else "e.name = ?")
+            params.append(name)
+        if since is not None:
+            where.append("e.timestamp >= ?")
+            params.append(float(since))
+        if until is not None:
+            where.append("e.timestamp <= ?")
+            params.append(float(until))
+        if run is not None:
+            where.append("e.run = ?")
+            params.append(int(run))
+        if limit is not None and limit <= 0:
+            return iter(())
+        if newest:
+            picked = list(self._rows(list(reversed(files)), snapshot, where, params, limit, "DESC"))
+            return iter(reversed(picked))
+        return self._rows(files, snapshot, where, params, limit, "ASC")
+
+    def _rows(self, files, snapshot, where, params, limit, direction) -> Iterator[LogRow]:
+        sql = (
+            "SELECT e.run, e.id, e.name, e.timestamp, e.kind, e.type, e.value, r.wall_offset_s"
+            " FROM entries e LEFT JOIN runs r ON r.run = e.run"
+            + (" WHERE " + " AND ".join(where) if where else "")
+            + f" ORDER BY e.run {direction}, e.timestamp {direction}, e.id {direction}"
+        )
+        remaining = limit
+        try:
+            for path, conn in self._each_file(files):
+                if remaining is not None and remaining <= 0:
+                    return
+                bounded = sql + (" LIMIT ?" if remaining is not None else "")
+                args = params + ([remaining] if remaining is not None else [])
+                try:
+                    cursor = conn.execute(bounded, args)
+                    chunk = cursor.fetchmany(500)
+                    while chunk:
+                        for run, row_id, row_name, stamp, kind, type_name, text, offset in chunk:
+                            yield LogRow(path, run, row_id, row_name, stamp, kind, type_name, text, offset)
+                            if remaining is not None:
+                                remaining -= 1
+                        chunk = cursor.fetchmany(500)
+                except sqlite3.Error as exc:
+                    raise _log_error(path, exc) from exc
+        except MemoryStoreError as exc:
+            if self._snapshot() != snapshot:
+                raise MemoryStoreError(f"{self.path}: the log rotated while it was read; run the query again") from exc
+            raise
+
+    def names(self, run: int | None = None) -> list[NameSummary]:
+        """Every name with its count and time range [s], sorted by name."""
+        merged: dict[str, list] = {}
+        sql = "SELECT name, count(*), min(timestamp), max(timestamp) FROM entries"
+        sql += " WHERE run = ? GROUP BY name" if run is not None else " GROUP BY name"
+
+        def read(path: Path, conn: sqlite3.Connection) -> None:
+            for name, count, first, last in _fetchall(path, conn, sql, [run] if run is not None else []):
+                _merge_range(merged.setdefault(name, [0, math.inf, -math.inf]), count, first, last)
+
+        self._summarise(read, merged.clear)
+        return [NameSummary(name, *merged[name]) for name in sorted(merged)]
+
+    def runs(self) -> list[LogRun]:
+        """Every run found in the files, oldest first."""
+        described: dict[int, tuple[float, float | None, str]] = {}
+        counted: dict[int, list] = {}
+
+        def read(path: Path, conn: sqlite3.Connection) -> None:
+            for run, started, offset, clock in _fetchall(path, conn, "SELECT run, started_wall_s, wall_offset_s, clock FROM runs"):
+                described.setdefault(run, (started, offset, clock))
+            sql = "SELECT run, count(*), min(timestamp), max(timestamp) FROM entries GROUP BY run"
+            for run, count, first, last in _fetchall(path, conn, sql):
+                _merge_range(counted.setdefault(run, [0, math.inf, -math.inf]), count, first, last)
+
+        def reset() -> None:
+            described.clear()
+            counted.clear()
+
+        self._summarise(read, reset)
+        result = []
+        for run in sorted(set(described) | set(counted)):
+            started, offset, clock = described.get(run, (math.nan, None, "unknown"))
+            count, first, last = counted.get(run, [0, None, None])
+            result.append(LogRun(run, started, offset, clock, count, first, last))
+        return result
+
+    def newest_timestamp(self, run: int | None = None) -> float | None:
+        """The newest timestamp [s] in the log (of one run), or None if empty."""
+        stamps: list[float] = []
+        sql = "SELECT max(timestamp) FROM entries" + (" WHERE run = ?" if run is not None else "")
+
+        def read(path: Path, conn: sqlite3.Connection) -> None:
+            ((stamp,),) = _fetchall(path, conn, sql, [run] if run is not None else [])
+            if stamp is not None:
+                stamps.append(stamp)
+
+        self._summarise(read, stamps.clear)
+        return max(stamps, default=None)
+
+
+def _merge_range(seen: list, count: int, first: float, last: float) -> None:
+    seen[0] += count
+    seen[1] = min(seen[1], first)
+    seen[2] = max(seen[2], last)
+
+
+# --------------------------------------------------------------------------- writer
+
+
+class _Sync:
+    """A marker in the writer's queue: everything before it is committed when
+    ``done`` is set; ``closing`` also ends the writer."""
+
+    def __init__(self, closing: bool = False) -> None:
+        self.closing = closing
+        self.done = threading.Event()
+
+
+class MemoryLog:
+    """Append-only SQLite log of memory entries, written by a thread of its own.
+
+    ``append`` only queues; it blocks only while ``max_queued_bytes`` of entries
+    (their top-level arrays counted in full) wait, so a slow or stalled disk slows
+    the producers down instead of eating the RAM. The writer is a plain thread blocked
+    on ``queue.get``, not a participant of the clock: it never waits on the clock,
+    so it cannot hold a ``VirtualClock`` back, and simulated time does not depend
+    on when a row reaches the disk. ``flush`` waits in real time for the disk; a
+    participant calling it just keeps simulated time still meanwhile.
+
+    ``clock`` is only used to record whether timestamps are wall-clock seconds.
+    ``min_interval_s`` thins chosen names, e.g. ``{"camera.frame": 1.0}``: an
+    entry stamped less than that [s] after the last one logged of its name is not
+    logged (Memory still holds it). Without it every entry is saved, and at camera
+    rate the pictures soon fill ``max_bytes`` and rotate everything else away.
+    A failed write (disk full, file removed) makes every later ``append``,
+    ``flush`` and ``close`` raise ``MemoryStoreError`` naming the file.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike = DEFAULT_LOG_PATH,
+        max_bytes: int = DEFAULT_MAX_BYTES,
+        keep_files: int = DEFAULT_KEEP_FILES,
+        clock: Clock | None = None,
+        max_queued_bytes: int = DEFAULT_MAX_QUEUED_BYTES,
+        min_interval_s: Mapping[str, float] | None = None,
+    ) -> None:
+        if max_bytes <= 0:
+            raise ValueError(f"max_bytes must be > 0, got {max_bytes}")
+        if keep_files < 0:
+            raise ValueError(f"keep_files must be >= 0, got {keep_files}")
+        self.path = Path(path)
+        self.max_bytes = int(max_bytes)  # [bytes]
+        self.keep_files = int(keep_files)
+        self.archive = MemoryLogArchive(self.path)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise MemoryStoreError(f"{self.path}: cannot create the log's folder ({exc.strerror})") from exc
+        self._wall_offset_s = wall_offset_s(clock)
+        self._clock_name = type(clock).__name__ if clock is not None else "unknown"
+        self._started_wall_s = time.time()
+        self.run = 1 + max((run.run for run in self.archive.runs()), default=0) if self.archive.files() else 1
+        self._pictures_written = 0
+        self._conn, self._generation = self._open_current()
+        self._picture_bytes = _folder_bytes(self._pictures_folder(self._generation))
+        self.max_queued_bytes = int(max_queued_bytes)  # [bytes]
+        self.min_interval_s = dict(min_interval_s or {})  # [s] per name
+        self._last_logged_s: dict[str, float] = {}  # [s] per thinned name
+        self._queue: queue.Queue = queue.Queue()
+        self._room = threading.Condition()
+        self._queued_bytes = 0  # [bytes] appended, not yet written
+        self._state_lock = threading.Lock()
+        self._closed = False
+        self._failure: MemoryStoreError | None = None
+        self._thread = threading.Thread(target=self._write_loop, name=f"memory log {self.path.name}", daemon=True)
+        self._thread.start()
+
+    # ---- caller side
+
+    def append(self, entry: Entry) -> None:
+        if entry.name in self.min_interval_s and not self._due(entry):
+            return
+        if isinstance(entry.value, np.ndarray):
+            # The writer encodes later; a caller reusing its buffer must not
+            # change what gets saved.
+            entry = Entry(entry.name, entry.timestamp, entry.value.copy())
+        cost = _queued_cost(entry)
+        with self._room:
+            while self._queued_bytes and self._queued_bytes + cost > self.max_queued_bytes and self._failure is None:
+                self._room.wait()
+            self._queued_bytes += cost
+        try:
+            with self._state_lock:
+                self._raise_if_unusable()
+                self._queue.put(entry)
+        except BaseException:
+            self._release_room(cost)
+            raise
+
+    def _due(self, entry: Entry) -> bool:
+        with self._state_lock:
+            last = self._last_logged_s.get(entry.name)
+            if last is not None and entry.timestamp - last < self.min_interval_s[entry.name]:
+                return False
+            self._last_logged_s[entry.name] = entry.timestamp
+            return True
+
+    def _release_room(self, cost: int) -> None:
+        with self._room:
+            self._queued_bytes -= cost
+            self._room.notify_all()
+
+    def flush(self) -> None:
+        """Return once everything appended so far is committed and on disk."""
+        with self._state_lock:
+            if self._closed:
+                self._raise_if_failed()
+                return
+            self._raise_if_failed()
+            sync = _Sync()
+            self._queue.put(sync)
+        sync.done.wait()
+        self._raise_if_failed()
+
+    def close(self) -> None:
+        """Commit everything appended, close the file and end the writer."""
+        with self._state_lock:
+            if self._closed:
+                self._raise_if_failed()
+                return
+            self._closed = True
+            sync = _Sync(closing=True)
+            self._queue.put(sync)
+        sync.done.wait()
+        self._thread.join()
+        self._raise_if_failed()
+
+    def query(self, name: str | None = None, since: float | None = None, until: float | None = None,
+              limit: int | None = None, run: int | None = None, newest: bool = False) -> Iterator[LogRow]:
+        """``MemoryLogArchive.query`` after a ``flush``: sees everything appended."""
+        self.flush()
+        return self.archive.query(name, since, until, limit, run, newest)
+
+    def __enter__(self) -> MemoryLog:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    def _raise_if_failed(self) -> None:
+        if self._failure is not None:
+            raise self._failure
+
+    def _raise_if_unusable(self) -> None:
+        self._raise_if_failed()
+        if self._closed:
+            raise MemoryStoreError(f"{self.path}: the memory log is closed; open a new MemoryLog to go on logging")
+
+    # ---- files
+
+    def _pictures_folder(self, generation: int) -> Path:
+        return self.path.parent / PICTURES_DIR / f"{self.path.stem}-{generation:06d}"
+
+    def _open_current(self) -> tuple[sqlite3.Connection, int]:
+        path = self.path
+        if not path.exists() or path.stat().st_size == 0:
+            generation = 1 + max((self._generation_of(p) for p in self.archive.files() if p != path), default=0)
+            self._create_file(generation)
+        try:
+            conn = sqlite3.connect(str(path), isolation_level=None, check_same_thread=False)
+        except sqlite3.Error as exc:
+            raise _log_error(path, exc) from exc
+        try:
+            generation = _check_format(conn, path)
+            conn.execute("PRAGMA synchronous=NORMAL")
+            conn.execute(
+                "INSERT OR REPLACE INTO runs (run, started_wall_s, wall_offset_s, clock) VALUES (?, ?, ?, ?)",
+                (self.run, self._started_wall_s, self._wall_offset_s, self._clock_name),
+            )
+        except sqlite3.Error as exc:
+            conn.close()
+            raise _log_error(path, exc) from exc
+        except BaseException:
+            conn.close()
+            raise
+        return conn, generation
+
+    def _create_file(self, generation: int) -> None:
+        # Built aside and renamed into place, so a reader never meets a file
+        # without its tables.
+        draft = self.path.with_name(self.path.name + ".creating")
+        for suffix in ("", "-wal", "-shm", "-journal"):
+            Path(f"{draft}{suffix}").unlink(missing_ok=True)
+        try:
+            with closing(sqlite3.connect(str(draft), isolation_level=None)) as conn:
+                conn.execute("PRAGMA journal_mode=WAL")
+                conn.executescript("BEGIN;" + _SCHEMA + "COMMIT;")
+                conn.executemany(
+                    "INSERT INTO meta (key, value) VALUES (?, ?)",
+                    [("format", LOG_FORMAT), ("generation", str(generation))],
+                )
+            os.replace(draft, self.path)
+        except sqlite3.Error as exc:
+            raise _log_error(draft, exc) from exc
+        except OSError as exc:
+            raise MemoryStoreError(f"{self.path}: cannot create the log file ({exc.strerror})") from exc
+
+    @staticmethod
+    def _generation_of(path: Path) -> int:
+        conn, generation = _connect_read(path)
+        conn.close()
+        return generation
+
+    def _size_bytes(self) -> int:
+        # The database's own size, committed WAL pages included; not the -wal
+        # file's length, which stays at its high-water mark between checkpoints.
+        (pages,) = self._conn.execute("PRAGMA page_count").fetchone()
+        (page_bytes,) = self._conn.execute("PRAGMA page_size").fetchone()
+        return pages * page_bytes + self._picture_bytes
+
+    def _rotate(self) -> None:
+        self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+        self._conn.close()
+        # The oldest kept file goes, and any left beyond keep_files by an earlier
+        # setting with it.
+        for index, rotated in self.archive.rotated().items():
+            if index >= self.keep_files:
+                self._remove_file(rotated)
+        if not self.keep_files:
+            self._remove_file(self.path)
+        for index in range(self.keep_files - 1, 0, -1):
+            source = rotated_path(self.path, index)
+            if source.exists():
+                _move_database(source, rotated_path(self.path, index + 1))
+        if self.keep_files and self.path.exists():
+            _move_database(self.path, rotated_path(self.path, 1))
+        self._pictures_written = 0
+        self._conn, self._generation = self._open_current()
+        self._picture_bytes = 0
+
+    def _remove_file(self, path: Path) -> None:
+        try:
+            generation = self._generation_of(path)
+        except MemoryStoreError:
+            generation = None  # unreadable: its pictures cannot be told, keep them
+        for suffix in ("", "-wal", "-shm"):
+            Path(f"{path}{suffix}").unlink(missing_ok=True)
+        if generation is not None:
+            shutil.rmtree(self._pictures_folder(generation), ignore_errors=True)
+
+    def _save_picture(self, image: np.ndarray, entry_name: str) -> str:
+        folder = self._pictures_folder(self._generation)
+        folder.mkdir(parents=True, exist_ok=True)
+        self._pictures_written += 1
+        name = f"r{self.run:04d}-{self._pictures_written:08d}-{_safe(entry_name)}.png"
+        ok, encoded = cv2.imencode(".png", image)
+        if not ok:
+            raise MemoryStoreError(f"{folder / name}: OpenCV cannot encode this picture as PNG")
+        data = encoded.tobytes()
+        with open(folder / name, "wb") as handle:
+            handle.write(data)
+        self._picture_bytes += len(data)
+        return (folder / name).relative_to(self.path.parent).as_posix()
+
+    # ---- writer thread
+
+    def _write_loop(self) -> None:
+        while True:
+            batch = [self._queue.get()]
+            while len(batch) < BATCH_ENTRIES:
+                try:
+                    batch.append(self._queue.get_nowait())
+                except queue.Empty:
+                    break
+            if self._write_batch(batch):
+                return
+
+    def _write_batch(self, batch: list) -> bool:
+        syncs = [item for item in batch if isinstance(item, _Sync)]
+        closing_now = any(sync.closing for sync in syncs)
+        try:
+            if self._failure is None:
+                entries = [item for item in batch if isinstance(item, Entry)]
+                if entries:
+                    # Rotating before a write, not after: the current file always
+                    # holds the newest entries, even with keep_files=0.
+                    if self._size_bytes() > self.max_bytes:
+                        self._rotate()
+                    self._insert(entries)
+                if syncs:
+                    self._conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
+        except (sqlite3.Error, OSError) as exc:
+            reason = getattr(exc, "strerror", None) or str(exc).splitlines()[0]
+            self._failure = MemoryStoreError(
+                f"{self.path}: cannot write the memory log ({reason}); free disk space or give another log path"
+            )
+        except MemoryStoreError as exc:
+            self._failure = exc
+        except Exception as exc:  # a bug here must not leave flush() waiting forever
+            self._failure = MemoryStoreError(f"{self.path}: the log writer failed ({exc!r})")
+        finally:
+            self._release_room(sum(_queued_cost(item) for item in batch if isinstance(item, Entry)))
+            if closing_now:
+                try:
+                    self._conn.close()
+                except sqlite3.Error:
+                    pass
+            for sync in syncs:
+                sync.done.set()
+        return closing_now
+
+    def _insert(self, entries: list[Entry]) -> None:
+        rows = []
+        for entry in entries:
+            encoder = ValueEncoder(lambda image, name=entry.name: self._save_picture(image, name))
+            kind, text = encoder.encode(entry.value)
+            rows.append((self.run, entry.name, entry.timestamp, kind, _type_name(entry.value), text))
+        self._conn.execute("BEGIN")
+        try:
+            self._conn.executemany(
+                "INSERT INTO entries (run, name, timestamp, kind, type, value) VALUES (?, ?, ?, ?, ?, ?)", rows
+            )
+            self._conn.execute("COMMIT")
+        except BaseException:
+            self._conn.execute("ROLLBACK")
+            raise
+
+
+def _queued_cost(entry: Entry) -> int:
+    size = entry.value.nbytes if isinstance(entry.value, np.ndarray) else 0
+    return ENTRY_OVERHEAD_BYTES + size
+
+
+def _move_database(source: Path, target: Path) -> None:
+    for suffix in ("", "-wal", "-shm"):
+        src, dst = Path(f"{source}{suffix}"), Path(f"{target}{suffix}")
+        if src.exists():
+            os.replace(src, dst)
+        else:
+            dst.unlink(missing_ok=True)
+
+
+def _folder_bytes(folder: Path) -> int:
+    if not folder.is_dir():
+        return 0
+    return sum(item.stat().st_size for item in folder.iterdir() if item.is_file())
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]", "_", name)[:64]
+
+
+def _type_name(value: Any) -> str:
+    kind = type(value)
+    return kind.__qualname__ if kind.__module__ in ("builtins", "numpy") else f"{kind.__module__}.{kind.__qualname__}"

@@ -1,0 +1,174 @@
+"""The Brain cycle with a scripted body (a test double of the Brain's own
+``ActionBody`` interface) and scripted sensor readings in Memory; the same loop over
+the fake Pioneer's bytes is covered by the end-to-end tests."""
+
+import numpy as np
+
+from behaviors.avoid import AvoidObstacles
+from behaviors.base import ActionSet, Status
+from behaviors.explore import Explore, allowed_actions
+from behaviors.navigate import NavigateToGoal
+from behaviors.teleop import Teleop
+from brain.loop import Brain
+from memory import names
+from memory.clock import VirtualClock
+from memory.dataset import DatasetWriter, read_dataset
+from memory.store import Memory
+
+SPEED_MM_S = 250.0
+TURN_DEG_S = 60.0
+
+
+class ScriptedBody:
+    """Executes an action in simulated time at constant speed; stop() ends it early."""
+
+    def __init__(self, clock, memory):
+        self.clock, self.memory = clock, memory
+        self.action = None
+        self.started = []
+        self.x_mm = 0.0
+
+    def start_action(self, distance_mm, rotation_deg, timeout_s):
+        duration = abs(distance_mm) / SPEED_MM_S + abs(rotation_deg) / TURN_DEG_S
+        self.action = [self.clock.now(), duration, distance_mm, rotation_deg, None]
+        self.started.append((distance_mm, rotation_deg))
+
+    def _fraction(self):
+        start, duration, *_ = self.action
+        return 1.0 if duration == 0 else min(1.0, (self.clock.now() - start) / duration)
+
+    def poll_action(self):
+        if self.action is None:
+            return None
+        start, duration, distance, rotation, stopped = self.action
+        if stopped is None and self._fraction() < 1.0:
+            self.memory.put(names.ROBOT_POSE, (self.x_mm + distance * self._fraction(), 0.0, 0.0))
+            return None
+        fraction = stopped if stopped is not None else 1.0
+        self.x_mm += distance * fraction
+        self.action = None
+        return ("done" if stopped is None else "stopped", distance * fraction, rotation * fraction)
+
+    def stop(self):
+        if self.action is not None and self.action[4] is None:
+            self.action[4] = self._fraction()
+
+
+def camera_frames(clock, memory, period_s=0.5):
+    def run():
+        value = 0
+        while True:
+            memory.put(names.CAMERA_FRAME, np.full((8, 8, 3), value % 256, np.uint8))
+            value += 1
+            clock.sleep(period_s)
+    return run
+
+
+def make_brain(clock, memory, sonar_mm=5000.0):
+    body = ScriptedBody(clock, memory)
+    avoid = AvoidObstacles(memory, range_mm=250.0, backoff_mm=300.0, timeout_s=10.0)
+    memory.put(names.ROBOT_SONAR, {i: sonar_mm for i in range(8)})
+    return Brain(clock, memory, body, safety=[avoid], period_s=0.1), body, avoid
+
+
+def test_no_left_right_after_right_or_back():
+    assert allowed_actions(["move", "left", "right"], "right") == ["move", "right"]
+    assert allowed_actions(["move", "left", "right"], "left") == ["move", "left"]
+    assert allowed_actions(["move", "left", "right"], "move") == ["move", "left", "right"]
+
+
+def test_training_records_a_picture_before_every_action(tmp_path):
+    clock = VirtualClock()
+    memory = Memory(clock)
+    with clock.participant():
+        clock.start_thread(camera_frames(clock, memory), "camera")
+        brain, body, _ = make_brain(clock, memory)
+        explore = Explore(ActionSet.thesis(), steps=20, seed=3, timeout_s=10.0)
+        with DatasetWriter(tmp_path) as writer:
+            brain.set_mode("training", [explore], recorder=writer)
+            brain.run(until=brain.mode_finished, max_cycles=10_000)
+    records = read_dataset(tmp_path).records
+    assert len(records) == 20 and explore.status is Status.SUCCESS
+    actions = [r.action for r in records]
+    assert all(not {a, b} == {"left", "right"} for a, b in zip(actions, actions[1:]))
+    # each picture was taken after the previous action ended
+    for previous, result in zip(brain.results, brain.results[1:]):
+        assert result.started_s >= previous.ended_s
+
+
+def test_obstacle_avoidance_overrides_navigation(tmp_path):
+    clock = VirtualClock()
+    memory = Memory(clock)
+
+    class AlwaysForward:
+        at_goal = False
+        reports = []
+
+        def observe(self, image, odom_pose=None):
+            return None
+
+        def next_action(self):
+            return "move"
+
+        def report(self, action, outcome):
+            self.reports.append((action, outcome))
+
+    navigator = AlwaysForward()
+    with clock.participant():
+        clock.start_thread(camera_frames(clock, memory), "camera")
+        brain, body, avoid = make_brain(clock, memory)
+        navigate = NavigateToGoal(memory, clock, navigator, ActionSet.thesis(), max_actions=3,
+                                  max_time_s=500.0, timeout_s=10.0)
+        brain.set_mode("testing", [navigate])
+        # a wall appears 200 mm ahead a moment into the first move
+        brain.run(max_cycles=5)
+        memory.put(names.ROBOT_SONAR, {i: 200.0 for i in range(8)})
+        brain.run(until=lambda: any(r.request.source == "avoid" for r in brain.results), max_cycles=1000)
+    first, backoff = brain.results[0], brain.results[1]
+    assert first.request.action == "move" and first.outcome == "obstacle"
+    assert backoff.request.action == "obstacle" and backoff.distance_mm == -300.0
+    assert navigator.reports[0] == ("move", "obstacle")
+
+
+def test_navigation_gives_up_after_max_actions():
+    clock = VirtualClock()
+    memory = Memory(clock)
+
+    class NeverThere:
+        at_goal = False
+
+        def observe(self, image, odom_pose=None):
+            return None
+
+        def next_action(self):
+            return "left"
+
+        def report(self, action, outcome):
+            pass
+
+    with clock.participant():
+        clock.start_thread(camera_frames(clock, memory), "camera")
+        brain, body, _ = make_brain(clock, memory)
+        navigate = NavigateToGoal(memory, clock, NeverThere(), ActionSet.thesis(), max_actions=4,
+                                  max_time_s=500.0, timeout_s=10.0)
+        brain.set_mode("testing", [navigate])
+        brain.run(until=brain.mode_finished, max_cycles=10_000)
+    assert navigate.status is Status.FAILURE and "4 actions" in navigate.reason
+    assert len(body.started) == 4
+
+
+def test_teleop_stop_interrupts_a_move():
+    clock = VirtualClock()
+    memory = Memory(clock)
+    with clock.participant():
+        brain, body, _ = make_brain(clock, memory)
+        teleop = Teleop(ActionSet.thesis(), timeout_s=10.0)
+        brain.set_mode("teleop", [teleop])
+        teleop.command("move")
+        brain.run(max_cycles=5)
+        assert memory.latest(names.BODY_MOTION).value is not None
+        teleop.command("stop")
+        brain.run(max_cycles=15)
+    assert brain.results[0].request.action == "move" and brain.results[0].outcome == "preempted"
+    assert 0 < brain.results[0].distance_mm < 500
+    assert memory.latest(names.BODY_MOTION).value is None
