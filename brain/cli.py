@@ -20,9 +20,11 @@ def cli() -> None:
 
 
 def _register_commands() -> None:
+    from body.cli import robot
+    from brain.commands.evaluate import evaluate
     from brain.commands.memory import memory
 
-    for command in (memory,):
+    for command in (robot, evaluate, memory):
         cli.add_command(command)
 
 
