@@ -1,10 +1,12 @@
 """Obstacle avoidance: the enforced ``obstacle`` action (thesis 4.3.1).
 
 When a front sonar hears something nearer than ``range_mm`` while the robot moves
-forward, or a forward action stalled against something, this behaviour asks, with
-the highest priority, to back off ``backoff_mm``. The resolver then stops the
-forward move (its outcome becomes "obstacle") and runs the back-off, which is
-recorded as an action of its own named "obstacle".
+forward, this behaviour asks, with the highest priority, to back off
+``backoff_mm``: the resolver stops the forward move with an emergency brake (its
+outcome becomes "obstacle") and runs the back-off, recorded as an action of its
+own named "obstacle". A body with its own obstacle reflex may end the move first
+(outcome "obstacle"), and a move may stall against something unseen (outcome
+"stalled"): either way the same back-off follows.
 """
 
 from __future__ import annotations
@@ -40,8 +42,8 @@ class AvoidObstacles(Behaviour):
         result = self.memory.latest(names.BODY_RESULT)
         if result is not None and result.value.request.request_id != self._handled_result_id:
             self._handled_result_id = result.value.request.request_id
-            if result.value.outcome == "stalled" and result.value.request.source != self.name:
-                return "stalled"
+            if result.value.outcome in ("stalled", "obstacle") and result.value.request.source != self.name:
+                return result.value.outcome
         motion = self.memory.latest(names.BODY_MOTION)
         if motion is not None and motion.value is not None and motion.value.moves_forward:
             nearest = self.nearest_front_mm()

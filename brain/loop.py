@@ -18,7 +18,7 @@ import logging
 from dataclasses import dataclass
 from typing import Callable, Protocol, Sequence
 
-from behaviors.base import ActionResult, Behaviour, MotionRequest, Status
+from behaviors.base import PRIORITY_AVOID, ActionResult, Behaviour, MotionRequest, Status
 from behaviors.resolver import preempts, strongest_request
 from memory import names
 from memory.clock import Clock
@@ -36,7 +36,8 @@ class ActionBody(Protocol):
     def poll_action(self) -> tuple[str, float, float] | None:
         """(outcome, distance_mm, rotation_deg) once the action has ended."""
 
-    def stop(self) -> None: ...
+    def stop(self, emergency: bool = False) -> None:
+        """End the action; ``emergency``: brake as hard as the robot can."""
 
 
 @dataclass
@@ -118,7 +119,7 @@ class Brain:
         if self.running is not None:
             if preempts(chosen, self.running.request) and self.running.preempted_by is None:
                 self.running.preempted_by = chosen
-                self.body.stop()
+                self.body.stop(emergency=chosen.priority >= PRIORITY_AVOID)
             ended = self.body.poll_action()
             if ended is not None:
                 self._finish(*ended)

@@ -49,7 +49,7 @@ class ScriptedBody:
         self.action = None
         return ("done" if stopped is None else "stopped", distance * fraction, rotation * fraction)
 
-    def stop(self):
+    def stop(self, emergency=False):
         if self.action is not None and self.action[4] is None:
             self.action[4] = self._fraction()
 
