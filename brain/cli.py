@@ -9,6 +9,7 @@ from __future__ import annotations
 import sys
 
 import click
+import cv2
 
 from brain.errors import user_facing_errors
 
@@ -22,9 +23,10 @@ def cli() -> None:
 def _register_commands() -> None:
     from body.cli import robot
     from brain.commands.evaluate import evaluate
+    from brain.commands.features import features
     from brain.commands.memory import memory
 
-    for command in (robot, evaluate, memory):
+    for command in (robot, features, evaluate, memory):
         cli.add_command(command)
 
 
@@ -32,6 +34,9 @@ _register_commands()
 
 
 def main() -> None:
+    # OpenCV's own threads make Canny ~3.7x slower on a busy 2-core robot laptop
+    # (scripts/bench_features.py); our parallelism is one process per core instead.
+    cv2.setNumThreads(1)
     try:
         cli.main(standalone_mode=False)
     except click.exceptions.Abort:
