@@ -1,0 +1,139 @@
+"""Plane geometry of the arena in numpy: segments, convex polygons, rays.
+
+Pure functions, arrays in and arrays out, all lengths in millimetres. A segment set
+is an (S, 4) array of rows (x0, y0, x1, y1); a polygon an (N, 2) array of corners;
+a pose (x_mm, y_mm, theta_deg) with theta counter-clockwise from +x.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable, Sequence
+
+import numpy as np
+
+_EPS = 1e-9
+
+
+def _cross(ax, ay, bx, by):
+    return ax * by - ay * bx
+
+
+def as_segments(rows: Iterable[Sequence[float]] | np.ndarray) -> np.ndarray:
+    """Any iterable of (x0, y0, x1, y1) as an (S, 4) float array (S may be 0)."""
+    segments = np.asarray(list(rows) if not isinstance(rows, np.ndarray) else rows, dtype=float)
+    return segments.reshape(-1, 4)
+
+
+def polygon_edges(polygon: np.ndarray | Sequence[Sequence[float]]) -> np.ndarray:
+    """The closed outline of a polygon as (N, 4) segments."""
+    p = np.asarray(polygon, dtype=float).reshape(-1, 2)
+    return np.hstack([p, np.roll(p, -1, axis=0)])
+
+
+def transform_points(points: np.ndarray, pose: Sequence[float]) -> np.ndarray:
+    """Robot-frame points (N, 2) [mm] into the world frame of ``pose``."""
+    x, y, theta_deg = pose
+    c, s = np.cos(np.radians(theta_deg)), np.sin(np.radians(theta_deg))
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    return np.column_stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]])
+
+
+def rectangle_footprint(pose: Sequence[float], front_mm: float, rear_mm: float, width_mm: float) -> np.ndarray:
+    """The corners (4, 2) of a robot body reaching ``front_mm`` ahead of and
+    ``rear_mm`` behind its centre of rotation, ``width_mm`` wide, ccw."""
+    half = width_mm / 2.0
+    local = np.array([[-rear_mm, -half], [front_mm, -half], [front_mm, half], [-rear_mm, half]])
+    return transform_points(local, pose)
+
+
+def ray_distances(origins: np.ndarray, angles_rad: np.ndarray, segments: np.ndarray, max_range_mm: float) -> np.ndarray:
+    """Distance [mm] along each ray to the nearest segment it hits, or ``max_range_mm``.
+
+    ``origins`` (R, 2) and ``angles_rad`` (R,) give R rays; every ray is tested
+    against every segment at once (an R x S problem)."""
+    o = np.asarray(origins, dtype=float).reshape(-1, 2)
+    a = np.asarray(angles_rad, dtype=float).reshape(-1)
+    seg = as_segments(segments)
+    result = np.full(len(a), float(max_range_mm))
+    if len(seg) == 0 or len(a) == 0:
+        return result
+    dx, dy = np.cos(a)[:, None], np.sin(a)[:, None]
+    ex, ey = (seg[:, 2] - seg[:, 0])[None, :], (seg[:, 3] - seg[:, 1])[None, :]
+    wx, wy = seg[:, 0][None, :] - o[:, 0:1], seg[:, 1][None, :] - o[:, 1:2]
+    denom = _cross(dx, dy, ex, ey)
+    parallel = np.abs(denom) < _EPS
+    safe = np.where(parallel, 1.0, denom)
+    t = _cross(wx, wy, ex, ey) / safe
+    u = _cross(wx, wy, dx, dy) / safe
+    hit = ~parallel & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
+    t = np.where(hit, t, np.inf)
+    nearest = t.min(axis=1)
+    return np.minimum(result, nearest)
+
+
+def segment_distances(point: Sequence[float] | np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """(S,) distances [mm] from one point to each segment."""
+    seg = as_segments(segments)
+    p = np.asarray(point, dtype=float).reshape(2)
+    a, d = seg[:, :2], seg[:, 2:] - seg[:, :2]
+    length2 = np.einsum("ij,ij->i", d, d)
+    t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    return np.linalg.norm(a + t[:, None] * d - p, axis=1)
+
+
+def segments_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N, M) booleans: does segment ``a[i]`` touch or cross segment ``b[j]``?
+    Parallel pairs count as apart (a polygon test catches overlaps that matter)."""
+    a, b = as_segments(a), as_segments(b)
+    if len(a) == 0 or len(b) == 0:
+        return np.zeros((len(a), len(b)), dtype=bool)
+    dx, dy = (a[:, 2] - a[:, 0])[:, None], (a[:, 3] - a[:, 1])[:, None]
+    ex, ey = (b[:, 2] - b[:, 0])[None, :], (b[:, 3] - b[:, 1])[None, :]
+    wx, wy = b[:, 0][None, :] - a[:, 0:1], b[:, 1][None, :] - a[:, 1:2]
+    denom = _cross(dx, dy, ex, ey)
+    parallel = np.abs(denom) < _EPS
+    safe = np.where(parallel, 1.0, denom)
+    t = _cross(wx, wy, ex, ey) / safe
+    u = _cross(wx, wy, dx, dy) / safe
+    return ~parallel & (t >= 0.0) & (t <= 1.0) & (u >= 0.0) & (u <= 1.0)
+
+
+def points_in_convex_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """(N,) booleans: which points lie inside (or on) a convex polygon of either
+    orientation."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    edges = polygon_edges(polygon)
+    side = _cross(
+        (edges[:, 2] - edges[:, 0])[None, :], (edges[:, 3] - edges[:, 1])[None, :],
+        p[:, 0:1] - edges[:, 0][None, :], p[:, 1:2] - edges[:, 1][None, :],
+    )
+    return np.all(side >= -_EPS, axis=1) | np.all(side <= _EPS, axis=1)
+
+
+def polygon_overlaps_segments(polygon: np.ndarray, segments: np.ndarray) -> bool:
+    """Whether a convex polygon touches any of the segments: an edge crossing one
+    or a segment lying wholly inside."""
+    seg = as_segments(segments)
+    if len(seg) == 0:
+        return False
+    if segments_cross(polygon_edges(polygon), seg).any():
+        return True
+    return bool(points_in_convex_polygon(seg[:, :2], polygon).any())
+
+
+def convex_polygons_overlap(p: np.ndarray, q: np.ndarray) -> bool:
+    """Whether two convex polygons share any point (separating-axis test)."""
+    p, q = np.asarray(p, dtype=float).reshape(-1, 2), np.asarray(q, dtype=float).reshape(-1, 2)
+    for poly in (p, q):
+        edges = np.roll(poly, -1, axis=0) - poly
+        normals = np.column_stack([-edges[:, 1], edges[:, 0]])
+        proj_p, proj_q = p @ normals.T, q @ normals.T
+        if np.any((proj_p.max(axis=0) < proj_q.min(axis=0) - _EPS) | (proj_q.max(axis=0) < proj_p.min(axis=0) - _EPS)):
+            return False
+    return True
+
+
+def regular_polygon(center: Sequence[float], radius_mm: float, sides: int = 8) -> np.ndarray:
+    """A regular ``sides``-gon around ``center``, ccw, first corner on +x."""
+    k = np.arange(sides) * (2.0 * np.pi / sides)
+    return np.column_stack([center[0] + radius_mm * np.cos(k), center[1] + radius_mm * np.sin(k)])

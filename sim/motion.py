@@ -1,0 +1,358 @@
+"""Where the simulated Pioneer really goes and what its sonars really hear.
+
+``SimBody`` is the ``body.world.BodyWorld`` the fake robot drives in when the arena
+is plugged in. The fake robot integrates the *commanded* wheel motion into its
+odometry; ``SimBody`` moves the *true* pose by the same motion spoiled by actuation
+noise, so odometry drifts from the truth as on the real floor. The true pose is for
+the renderer and for evaluation logs only: nothing in the brain reads it.
+
+Noise is drawn once per *motion* (a run of steps driving or turning the same way, at
+most ``correlation_mm`` of driving or ``correlation_deg`` of turning long) rather than
+per physics step, because wheel slip on one floor patch is correlated: a 500 mm move
+then ends about ``500 * N(0, distance_slip_sigma)`` mm off, whatever the step size of
+the fake robot's physics is.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from sim.errors import SimError
+from sim.geometry import (
+    segment_distances,
+    as_segments,
+    convex_polygons_overlap,
+    points_in_convex_polygon,
+    polygon_overlaps_segments,
+    ray_distances,
+    rectangle_footprint,
+    transform_points,
+)
+from sim.world import Face, World
+
+SONAR_MAX_RANGE_MM = 5000.0  # the Pioneer's sonar reports nothing beyond this
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """The robot body seen from above, about its centre of rotation [mm].
+
+    Defaults are ARIA's Pioneer 2-DX parameters (RobotLengthFront 210,
+    RobotLengthRear 301, RobotWidth 425)."""
+
+    front_mm: float = 210.0
+    rear_mm: float = 301.0
+    width_mm: float = 425.0
+    height_mm: float = 450.0  # top of the camera; faces whose bottom is higher pass overhead
+
+    def polygon(self, pose: Sequence[float]) -> np.ndarray:
+        return rectangle_footprint(pose, self.front_mm, self.rear_mm, self.width_mm)
+
+    @property
+    def reach_mm(self) -> float:
+        """Radius of the circle about the centre of rotation that holds the body."""
+        return math.hypot(max(self.front_mm, self.rear_mm), self.width_mm / 2.0)
+
+
+PIONEER_2DX = Footprint()
+
+
+@dataclass(frozen=True)
+class ActuationNoise:
+    """How far the true motion strays from the commanded one, per motion.
+
+    * ``distance_slip_sigma``: sd of the fraction of a drive actually travelled
+      (0.02 = a 500 mm move ends within about +-10 mm, one sigma).
+    * ``heading_slip_deg_per_m``: sd of the heading error a straight drive picks up
+      per metre [deg/m].
+    * ``rotation_slip_sigma``: sd of the fraction of a turn actually turned
+      (0.03 = a 90 deg turn ends within about +-2.7 deg, one sigma).
+    * ``correlation_mm`` / ``correlation_deg``: how long one slip lasts: a new one is
+      drawn after this much driving [mm] or turning [deg], or when the motion changes
+      between driving and turning or changes direction.
+    """
+
+    distance_slip_sigma: float = 0.02
+    heading_slip_deg_per_m: float = 1.5
+    rotation_slip_sigma: float = 0.03
+    correlation_mm: float = 500.0
+    correlation_deg: float = 90.0
+
+    def __post_init__(self) -> None:
+        if min(self.distance_slip_sigma, self.heading_slip_deg_per_m, self.rotation_slip_sigma) < 0:
+            raise SimError(f"actuation noise sigmas must be >= 0, got {self}")
+        if self.correlation_mm <= 0 or self.correlation_deg <= 0:
+            raise SimError(f"actuation noise correlation lengths must be > 0, got {self}")
+
+
+NO_NOISE = ActuationNoise(0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class SonarModel:
+    """A sonar transducer's beam and error.
+
+    The beam is a cone ``beam_width_deg`` wide sampled by ``rays_per_beam`` rays; the
+    sonar reports the nearest echo among them, plus gaussian noise."""
+
+    beam_width_deg: float = 20.0
+    rays_per_beam: int = 5
+    range_sigma_mm: float = 10.0
+    max_range_mm: float = SONAR_MAX_RANGE_MM
+    height_mm: float = 210.0  # above the floor: lower faces do not echo
+
+    def __post_init__(self) -> None:
+        if self.rays_per_beam < 1 or self.beam_width_deg < 0 or self.range_sigma_mm < 0 or self.max_range_mm <= 0:
+            raise SimError(f"sonar model needs rays_per_beam >= 1 and non-negative widths/sigmas, got {self}")
+
+    def ray_offsets_rad(self) -> np.ndarray:
+        if self.rays_per_beam == 1:
+            return np.zeros(1)
+        half = math.radians(self.beam_width_deg) / 2.0
+        return np.linspace(-half, half, self.rays_per_beam)
+
+
+def faces_at_height(faces: Sequence[Face], height_mm: float) -> np.ndarray:
+    """Segments (S, 4) of the faces that span ``height_mm`` above the floor."""
+    return as_segments([(*f.p0, *f.p1) for f in faces if f.bottom_mm <= height_mm <= f.top_mm])
+
+
+def faces_below(faces: Sequence[Face], height_mm: float) -> np.ndarray:
+    """Segments (S, 4) of the faces that reach lower than ``height_mm``."""
+    return as_segments([(*f.p0, *f.p1) for f in faces if f.bottom_mm < height_mm and f.top_mm > 0])
+
+
+class SimBody:
+    """The true robot in a ``World``: noisy motion, collisions, sonar echoes.
+
+    Thread-safe: the fake robot's thread moves it while a camera thread reads
+    ``true_pose``. Deterministic for a given ``seed`` and call sequence."""
+
+    def __init__(
+        self,
+        world: World,
+        start: str | Sequence[float] | None = None,
+        seed: int = 0,
+        noise: ActuationNoise = ActuationNoise(),
+        sonar: SonarModel = SonarModel(),
+        footprint: Footprint = PIONEER_2DX,
+        record_truth: bool = False,
+        clock=None,
+    ) -> None:
+        """``start``: a place name or (x_mm, y_mm, theta_deg); ``clock``: anything with
+        ``now()`` [s] (a ``memory.clock`` Clock) to walk the people with, else set
+        ``time_s`` by hand."""
+        self.world = world
+        self.noise = noise
+        self.sonar = sonar
+        self.footprint = footprint
+        self._rng = np.random.default_rng(seed)
+        self._lock = threading.Lock()
+        self._pose = self._start_pose(start)
+        self._clock = clock
+        self._time_s = 0.0
+        self._motion_kind: tuple[str, int] | None = None  # ("drive"|"turn", sign) of the motion under way
+        self._motion_left = 0.0  # [mm] or [rad] before this motion's slip is drawn anew
+        self._distance_factor = 1.0
+        self._heading_drift_rad_per_mm = 0.0
+        self._rotation_factor = 1.0
+        # Static geometry once; people move, so their part is built per query.
+        static = world.faces()
+        people_keys = {p.name for p in world.people}
+        static = [f for f in static if f.key.split(":")[0] not in people_keys]
+        self._static_blocking = faces_below(static, footprint.height_mm)
+        self._static_echoing = faces_at_height(static, sonar.height_mm)
+        self._obstacle_polygons = [np.asarray(o.polygon, dtype=float) for o in world.obstacles if o.height_mm > 0]
+        # Broad phase: only geometry within reach of the body gets the exact tests.
+        self._free_circle: tuple[np.ndarray, float] | None = None
+        self._obstacle_centres = np.array([p.mean(axis=0) for p in self._obstacle_polygons]).reshape(-1, 2)
+        self._obstacle_radii = np.array([np.linalg.norm(p - p.mean(axis=0), axis=1).max()
+                                         for p in self._obstacle_polygons])
+        self.truth_log: list[tuple[float, float, float, float]] | None = [] if record_truth else None
+        if self.collides(self._pose):
+            raise SimError(f"start pose {self._pose} collides with the world {world.name!r}; choose a free place")
+        self._log()
+
+    # -- state ---------------------------------------------------------------------
+    @property
+    def true_pose(self) -> tuple[float, float, float]:
+        """(x_mm, y_mm, theta_deg) where the robot really is; theta in [-180, 180)."""
+        with self._lock:
+            return self._pose
+
+    @property
+    def time_s(self) -> float:
+        """Simulated time [s]: where the people are."""
+        return self._clock.now() if self._clock is not None else self._time_s
+
+    @time_s.setter
+    def time_s(self, t_s: float) -> None:
+        if self._clock is not None:
+            raise SimError("this SimBody follows its clock; set the time on the clock, not on the body")
+        self._time_s = float(t_s)
+
+    def place_at(self, pose: Sequence[float]) -> None:
+        """Put the robot down somewhere (a new episode): no noise, no log gap."""
+        pose = _normalised(pose)
+        if self.collides(pose):
+            raise SimError(f"pose {pose} collides with the world {self.world.name!r}; choose a free place")
+        with self._lock:
+            self._pose = pose
+            self._motion_kind = None
+        self._log()
+
+    # -- BodyWorld -----------------------------------------------------------------
+    def advance(self, wheel_distance_mm: float, wheel_rotation_rad: float) -> bool:
+        """One physics step of commanded motion (robot frame) applied to the true pose
+        with this motion's slip; False and no change if the footprint would collide."""
+        with self._lock:
+            self._begin_motion(wheel_distance_mm, wheel_rotation_rad)
+            distance = wheel_distance_mm * self._distance_factor
+            rotation = wheel_rotation_rad * self._rotation_factor + self._heading_drift_rad_per_mm * abs(wheel_distance_mm)
+            x, y, theta_deg = self._pose
+            mid = math.radians(theta_deg) + rotation / 2.0
+            candidate = _normalised((x + distance * math.cos(mid), y + distance * math.sin(mid),
+                                     theta_deg + math.degrees(rotation)))
+        t_s = self.time_s
+        if (wheel_distance_mm or wheel_rotation_rad) and self._collides_moving(self._pose, candidate, t_s):
+            return False
+        with self._lock:
+            self._pose = candidate
+        if wheel_distance_mm or wheel_rotation_rad:
+            self._log()
+        return True
+
+    def sonar_ranges_mm(self, sonar_poses: Sequence[tuple[float, float, float]]) -> list[float]:
+        """Range [mm] each sonar hears from the true pose (robot-frame sonar poses
+        (x_mm, y_mm, heading_deg) as in ARIA's parameter files)."""
+        if not sonar_poses:
+            return []
+        pose, t_s = self.true_pose, self.time_s
+        sonars = np.asarray(sonar_poses, dtype=float).reshape(-1, 3)
+        origins = transform_points(sonars[:, :2], pose)
+        headings = np.radians(pose[2] + sonars[:, 2])
+        offsets = self.sonar.ray_offsets_rad()
+        ray_origins = np.repeat(origins, len(offsets), axis=0)
+        ray_angles = (headings[:, None] + offsets[None, :]).reshape(-1)
+        segments = np.vstack([self._static_echoing, self._people_segments(t_s, self.sonar.height_mm)])
+        hits = ray_distances(ray_origins, ray_angles, segments, self.sonar.max_range_mm)
+        nearest = hits.reshape(len(sonars), len(offsets)).min(axis=1)
+        with self._lock:
+            noise = self._rng.normal(0.0, self.sonar.range_sigma_mm, len(nearest)) if self.sonar.range_sigma_mm else 0.0
+        heard = np.where(nearest >= self.sonar.max_range_mm, self.sonar.max_range_mm,
+                         np.clip(nearest + noise, 0.0, self.sonar.max_range_mm))
+        return [float(r) for r in heard]
+
+    def sonar_rays(self, sonar_poses: Sequence[tuple[float, float, float]]) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+        """Noise-free (from, to) world points [mm] of each sonar's central ray up to
+        its echo, for drawing maps."""
+        pose, t_s = self.true_pose, self.time_s
+        sonars = np.asarray(sonar_poses, dtype=float).reshape(-1, 3)
+        origins = transform_points(sonars[:, :2], pose)
+        headings = np.radians(pose[2] + sonars[:, 2])
+        segments = np.vstack([self._static_echoing, self._people_segments(t_s, self.sonar.height_mm)])
+        ranges = ray_distances(origins, headings, segments, self.sonar.max_range_mm)
+        ends = origins + ranges[:, None] * np.column_stack([np.cos(headings), np.sin(headings)])
+        return [((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))) for a, b in zip(origins, ends)]
+
+    # -- collisions ----------------------------------------------------------------
+    def collides(self, pose: Sequence[float], t_s: float | None = None) -> bool:
+        """Whether the footprint at ``pose`` touches a wall, obstacle or person."""
+        t_s = self.time_s if t_s is None else t_s
+        polygon = self.footprint.polygon(pose)
+        if self._hits_static(polygon):
+            return True
+        return any(convex_polygons_overlap(polygon, p) for p in self._people_polygons(t_s))
+
+    def _hits_static(self, polygon: np.ndarray) -> bool:
+        centre = polygon.mean(axis=0)
+        known_free = self._free_circle
+        if known_free is not None and math.dist(centre, known_free[0]) < known_free[1]:
+            return False
+        reach = self.footprint.reach_mm * 1.01
+        wall_gaps = segment_distances(centre, self._static_blocking)
+        obstacle_gaps = np.linalg.norm(self._obstacle_centres - centre, axis=1) - self._obstacle_radii
+        clearance = min(wall_gaps.min(initial=math.inf), obstacle_gaps.min(initial=math.inf)) - reach
+        if clearance > 0:
+            # Nothing static within ``clearance`` of this body: the physics steps
+            # that follow skip the exact tests until the body leaves the circle.
+            self._free_circle = (centre, clearance)
+            return False
+        near = wall_gaps <= reach
+        if near.any() and polygon_overlaps_segments(polygon, self._static_blocking[near]):
+            return True
+        return any(points_in_convex_polygon(centre[None, :], self._obstacle_polygons[i])[0]
+                   for i in np.flatnonzero(obstacle_gaps <= reach))
+
+    def _collides_moving(self, before: Sequence[float], after: Sequence[float], t_s: float) -> bool:
+        polygon = self.footprint.polygon(after)
+        if self._hits_static(polygon):
+            return True
+        # Someone who walked into the robot is stepping round it: only people the
+        # robot was clear of before this step can block it.
+        here = self.footprint.polygon(before)
+        return any(
+            convex_polygons_overlap(polygon, p) and not convex_polygons_overlap(here, p)
+            for p in self._people_polygons(t_s)
+        )
+
+    def _people_polygons(self, t_s: float) -> list[np.ndarray]:
+        return [np.asarray(p.polygon_at(t_s)) for p in self.world.people if p.height_mm > 0]
+
+    def _people_segments(self, t_s: float, height_mm: float) -> np.ndarray:
+        rows = []
+        for person in self.world.people:
+            if person.height_mm >= height_mm:
+                corners = person.polygon_at(t_s)
+                rows.extend((*corners[i], *corners[(i + 1) % len(corners)]) for i in range(len(corners)))
+        return as_segments(rows)
+
+    # -- noise ---------------------------------------------------------------------
+    def _begin_motion(self, distance_mm: float, rotation_rad: float) -> None:
+        """Draw a new slip when a new motion starts (caller holds the lock)."""
+        if distance_mm == 0 and rotation_rad == 0:
+            self._motion_kind = None
+            return
+        n = self.noise
+        if abs(distance_mm) > 0:
+            kind, amount = ("drive", int(math.copysign(1, distance_mm))), abs(distance_mm)
+        else:
+            kind, amount = ("turn", int(math.copysign(1, rotation_rad))), abs(rotation_rad)
+        if kind == self._motion_kind and self._motion_left > 1e-9:
+            self._motion_left -= amount
+            return
+        self._motion_kind = kind
+        self._motion_left = (n.correlation_mm if kind[0] == "drive" else math.radians(n.correlation_deg)) - amount
+        self._distance_factor = 1.0 + (self._rng.normal(0.0, n.distance_slip_sigma) if n.distance_slip_sigma else 0.0)
+        drift = self._rng.normal(0.0, n.heading_slip_deg_per_m) if n.heading_slip_deg_per_m else 0.0
+        self._heading_drift_rad_per_mm = math.radians(drift) / 1000.0 if kind[0] == "drive" else 0.0
+        self._rotation_factor = 1.0 + (self._rng.normal(0.0, n.rotation_slip_sigma) if n.rotation_slip_sigma else 0.0)
+
+    def _start_pose(self, start: str | Sequence[float] | None) -> tuple[float, float, float]:
+        if start is None:
+            if self.world.scenarios:
+                return self.world.place(self.world.scenarios[0].starts[0]).pose
+            x0, y0, x1, y1 = self.world.arena
+            return ((x0 + x1) / 2.0, (y0 + y1) / 2.0, 0.0)
+        if isinstance(start, str):
+            return _normalised(self.world.place(start).pose)
+        if len(start) != 3:
+            raise SimError(f"start pose must be (x_mm, y_mm, theta_deg), got {tuple(start)}")
+        return _normalised(start)
+
+    def _log(self) -> None:
+        if self.truth_log is not None:
+            t_s = self.time_s
+            with self._lock:
+                x, y, theta = self._pose
+                self.truth_log.append((t_s, x, y, theta))
+
+
+def _normalised(pose: Sequence[float]) -> tuple[float, float, float]:
+    x, y, theta = (float(v) for v in pose)
+    return (x, y, (theta + 180.0) % 360.0 - 180.0)
