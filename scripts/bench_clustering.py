@@ -16,11 +16,18 @@ Figures, per data set and size:
   lambda = k/2 (all ranks weighted), k/10, 2 and 0.01 (winner only), and the mean
   over the 30-epoch schedule (target <= 3);
 * total time and final quantization error (mean squared distance of a point to
-  its nearest centre, float64) of neural gas as in the thesis (data-point seeds,
-  lambda k/2 -> 0.01, 30 epochs), neural gas from k-means++ seeds (lambda 2 ->
-  0.01, 20 epochs; also followed by K-means' online refinement), our fit_kmeans (data-point seeds and k-means++), next to
-  scikit-learn's KMeans (k-means++, n_init=1) measured in the same run (targets:
-  neural gas no slower than 2x KMeans, error no worse than KMeans').
+  its nearest centre, float64) of neural gas with its defaults (the thesis' start:
+  data-point seeds, lambda k/2 -> 0.01, 30 epochs; then the dead-unit fix, useless-
+  unit swaps, batch K-means and online refinement), the same annealing with the
+  old finish (batch K-means only), neural gas from k-means++ seeds (lambda 2 ->
+  0.01, 20 epochs), our fit_kmeans (data-point seeds and k-means++), next to
+  scikit-learn's KMeans (k-means++, n_init=1) measured in the same run;
+* the default neural gas and KMeans again for ``--seeds`` seeds (default 3), as
+  error differences of about 1 % are seed noise: mean and spread (max - min).
+
+Targets, printed as a table at the end: (a) mean epoch <= 3 distance
+computations, (b) neural gas' mean time <= 2x KMeans' mean time, (c) neural gas'
+mean error <= KMeans' mean error.
 
 BLAS and OpenMP run with ``--threads`` threads (default 1: the machine is shared),
 set through the environment before numpy loads.
@@ -41,7 +48,8 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--data", nargs="+", default=["places", "isotropic"], choices=["places", "isotropic"])
     parser.add_argument("--clusters", type=int, default=300)
     parser.add_argument("--dims", type=int, default=168)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="seed of the data and of the first fits")
+    parser.add_argument("--seeds", type=int, default=3, help="fit seeds for the error and time targets")
     parser.add_argument("--threads", type=int, default=1, help="BLAS / OpenMP threads")
     parser.add_argument("--json", default="bench_clustering.json", help="where to write the figures")
     return parser.parse_args()
@@ -58,6 +66,8 @@ from brain.learning.kmeans import fit_kmeans, quantization_error, squared_distan
 from brain.learning.neural_gas import fit_neural_gas, lambda_schedule, neural_gas_epoch  # noqa: E402
 
 THESIS_EPOCHS = 30
+NEURAL_GAS = "neural gas (defaults: points, lambda k/2, 30 ep)"
+SKLEARN = "scikit-learn KMeans (k-means++, n_init=1)"
 SEEDED_EPOCHS = 20
 SEEDED_LAMBDA_START = 2.0
 
@@ -140,13 +150,12 @@ def run_case(data: str, n: int, args: argparse.Namespace) -> dict:
     case = {"data": data, "n": n, "k": k, "dims": args.dims, "true_means_error": quantization_error(X, means, labels)}
     case.update(epoch_ratios(X, k, rng))
     runs = {
-        "neural gas (thesis: points, lambda k/2, 30 ep)": lambda: fit_neural_gas(X, k, args.seed, epochs=THESIS_EPOCHS),
+        NEURAL_GAS: lambda: fit_neural_gas(X, k, args.seed),
+        "  same annealing, old finish (Lloyd only)": lambda: fit_neural_gas(
+            X, k, args.seed, epochs=THESIS_EPOCHS, dead_unit_rounds=0, swap_rounds=0, online_epochs=0
+        ),
         "neural gas (k-means++ seeds, lambda 2, 20 ep)": lambda: fit_neural_gas(
             X, k, args.seed, epochs=SEEDED_EPOCHS, lambda_start=SEEDED_LAMBDA_START, init="k-means++"
-        ),
-        "  same + online refinement": lambda: fit_neural_gas(
-            X, k, args.seed, epochs=SEEDED_EPOCHS, lambda_start=SEEDED_LAMBDA_START, init="k-means++",
-            online_epochs=20,
         ),
         "fit_kmeans (points)": lambda: fit_kmeans(X, k, args.seed),
         "fit_kmeans (k-means++)": lambda: fit_kmeans(X, k, args.seed, init="k-means++"),
@@ -159,19 +168,61 @@ def run_case(data: str, n: int, args: argparse.Namespace) -> dict:
         from sklearn.cluster import KMeans
     except ImportError:
         print("scikit-learn is not installed: skipping the KMeans baseline (pip install scikit-learn)")
+        KMeans = None
     else:
         fitted, seconds = timed(lambda: KMeans(n_clusters=k, n_init=1, random_state=args.seed).fit(X))
-        results["scikit-learn KMeans (k-means++, n_init=1)"] = {
+        results[SKLEARN] = {
             "seconds": seconds,
             "error": quantization_error(X, fitted.cluster_centers_.astype(np.float32)),
         }
-    baseline = results.get("scikit-learn KMeans (k-means++, n_init=1)")
+    baseline = results.get(SKLEARN)
     for figures in results.values():
         if baseline is not None:
             figures["time_vs_sklearn"] = figures["seconds"] / baseline["seconds"]
             figures["error_vs_sklearn"] = figures["error"] / baseline["error"]
     case["runs"] = results
+    if KMeans is not None:
+        case["seeds"] = seed_comparison(X, k, args, KMeans, results)
     return case
+
+
+def seed_comparison(X: np.ndarray, k: int, args: argparse.Namespace, KMeans, first: dict) -> dict:
+    """Default neural gas and KMeans for ``args.seeds`` fit seeds (the first one
+    taken from ``first``): per-seed figures, means and spreads."""
+    figures = {}
+    for name, fit in ((NEURAL_GAS, lambda seed: fit_neural_gas(X, k, seed).centres),
+                      (SKLEARN, lambda seed: KMeans(n_clusters=k, n_init=1, random_state=seed).fit(X)
+                       .cluster_centers_.astype(np.float32))):
+        seconds, errors = [first[name]["seconds"]], [first[name]["error"]]
+        for seed in range(args.seed + 1, args.seed + args.seeds):
+            centres, took = timed(lambda: fit(seed))
+            seconds.append(took)
+            errors.append(quantization_error(X, centres))
+        figures[name] = {"seconds": seconds, "errors": errors, "mean_seconds": float(np.mean(seconds)),
+                         "mean_error": float(np.mean(errors)), "error_spread": float(np.ptp(errors))}
+    gas, base = figures[NEURAL_GAS], figures[SKLEARN]
+    figures["time_vs_sklearn"] = gas["mean_seconds"] / base["mean_seconds"]
+    figures["error_vs_sklearn"] = gas["mean_error"] / base["mean_error"]
+    figures["per_seed_error_vs_sklearn"] = [a / b for a, b in zip(gas["errors"], base["errors"])]
+    return figures
+
+
+def targets(case: dict) -> list[tuple[str, float, float, bool]]:
+    """(target, measured, limit, met) for one case."""
+    rows = [("(a) mean epoch / distance computation", case["epoch_ratio_schedule_mean"], 3.0)]
+    if "seeds" in case:
+        rows.append(("(b) neural gas time / KMeans time", case["seeds"]["time_vs_sklearn"], 2.0))
+        rows.append(("(c) neural gas error / KMeans error", case["seeds"]["error_vs_sklearn"], 1.0))
+    return [(name, value, limit, bool(value <= limit)) for name, value, limit in rows]
+
+
+def print_targets(cases: list[dict]) -> None:
+    print(f"\n== targets (neural gas with its defaults; (b), (c) over the fit seeds' means)")
+    print(f"{'case':22s} {'target':40s} {'measured':>9s} {'limit':>6s}  result")
+    for case in cases:
+        for name, value, limit, met in case["targets"]:
+            print(f"{case['data'] + ' N=' + str(case['n']):22s} {name:40s} {value:9.4f} {limit:6.2f}  "
+                  f"{'met' if met else 'NOT MET'}")
 
 
 def print_case(case: dict) -> None:
@@ -184,6 +235,15 @@ def print_case(case: dict) -> None:
     for name, figures in case["runs"].items():
         print(f"{name:48s} {figures['seconds']:9.2f} {figures.get('time_vs_sklearn', float('nan')):9.2f} "
               f"{figures['error']:10.5f} {figures.get('error_vs_sklearn', float('nan')):9.4f}")
+    if "seeds" in case:
+        seeds = case["seeds"]
+        print(f"over {len(seeds[SKLEARN]['errors'])} fit seeds (mean, spread = max - min):")
+        for name in (NEURAL_GAS, SKLEARN):
+            f = seeds[name]
+            print(f"  {name:46s} time {f['mean_seconds']:6.2f} s  error {f['mean_error']:.5f} "
+                  f"(spread {f['error_spread']:.5f})")
+        print(f"  neural gas / KMeans: time {seeds['time_vs_sklearn']:.3f}, error {seeds['error_vs_sklearn']:.4f} "
+              f"(per seed {', '.join(f'{r:.4f}' for r in seeds['per_seed_error_vs_sklearn'])})")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -192,8 +252,14 @@ def main(args: argparse.Namespace) -> int:
     for data in args.data:
         for n in args.sizes:
             case = run_case(data, n, args)
+            case["targets"] = [
+                {"target": name, "measured": value, "limit": limit, "met": met}
+                for name, value, limit, met in targets(case)
+            ]
             print_case(case)
             report["cases"].append(case)
+    print_targets([{**case, "targets": [tuple(t.values()) for t in case["targets"]]} for case in report["cases"]])
+    report["all_targets_met"] = all(t["met"] for case in report["cases"] for t in case["targets"])
     with open(args.json, "w", encoding="utf-8") as out:
         json.dump(report, out, indent=2)
     print(f"\nwrote {args.json}")

@@ -15,7 +15,13 @@ from brain.learning.kmeans import (
     reseed_empty_clusters,
     squared_distances,
 )
-from brain.learning.neural_gas import fit_neural_gas, lambda_schedule, neighbour_count, neural_gas_epoch
+from brain.learning.neural_gas import (
+    fit_neural_gas,
+    lambda_schedule,
+    neighbour_count,
+    neural_gas_epoch,
+    relocate_dead_units,
+)
 from brain.learning.pca import PCAProjection
 from brain.learning.states import StateQuantizer, cluster_states, estimate_cluster_count
 
@@ -192,3 +198,34 @@ def test_cluster_count_follows_the_arena():
         estimate_cluster_count(1e6, 0)
     with pytest.raises(LearningError, match="clustering method"):
         cluster_states(np.zeros((3, 2)), method="dbscan", k=2)
+
+
+def test_neural_gas_error_is_no_worse_than_kmeans_from_the_same_data_point_seeds():
+    # 40 well-separated blobs into 40 clusters: random data points often start two
+    # centres in one blob, which Lloyd cannot undo; neural gas with its dead-unit fix
+    # reaches the true partition
+    X, centres, labels = blobs(seed=9, n_per=25, k=40, dims=12, spread=0.5)
+    for seed in range(3):
+        kmeans = fit_kmeans(X, 40, seed=seed, init="points")
+        gas = fit_neural_gas(X, 40, seed=seed)
+        assert gas.error <= kmeans.error * (1 + 1e-6)
+        assert adjusted_rand_index(labels, gas.labels) == pytest.approx(1.0)
+
+
+def test_dead_units_move_to_the_worst_clusters_and_the_fix_can_be_switched_off():
+    X, centres, labels = blobs(seed=4, n_per=30, k=6, dims=5, spread=0.3)
+    start = np.repeat(centres[:3], 2, axis=0).astype(np.float32)  # pairs on blobs 0-2, none on 3-5
+    found, nearest_sq = nearest_centres(X, start)
+    moved, count = relocate_dead_units(X, start, found, nearest_sq)
+    assert count == 3
+    dead = [1, 3, 5]  # the second of each pair is nobody's nearest (ties go to the lower index)
+    np.testing.assert_array_equal(moved[[0, 2, 4]], start[[0, 2, 4]])
+    taken = [int(np.flatnonzero((X == moved[unit]).all(axis=1))[0]) for unit in dead]
+    assert sorted(found[taken].tolist()) == [0, 2, 4]  # one worst-fitted point from each live cluster
+    for point in taken:
+        assert nearest_sq[point] == nearest_sq[found == found[point]].max()
+    before = quantization_error(X, lloyd_iterations(X, start, 100)[0].astype(np.float32))
+    after = quantization_error(X, lloyd_iterations(X, moved, 100)[0].astype(np.float32))
+    assert after < before  # Lloyd alone re-seeds the empty clusters all at the globally worst points
+    with pytest.raises(LearningError, match="dead_unit_rounds"):
+        fit_neural_gas(X, 6, seed=0, dead_unit_rounds=-1)

@@ -1,0 +1,95 @@
+"""``brain process``: turn recorded datasets into a model folder the navigator loads.
+
+    brain process DAY1 DAY2 -o MODEL --clusters auto --area-m2 16 --step-mm 500
+
+reads the datasets (merged, transitions never crossing from one into another),
+describes every picture (parallel, cached with --cache), clusters the descriptors
+into states, counts the transitions and writes MODEL (see
+``brain.learning.model_store``). Bad rows or pictures stop it with one line naming
+the file and row, or, with --on-bad skip, are reported and left out.
+"""
+
+from __future__ import annotations
+
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Callable, Iterator
+
+import click
+
+from brain.learning.model_store import save_model
+from brain.learning.states import METHODS
+from brain.processing import ProcessOptions, ProcessSummary, build_model
+from memory.clock import RealClock
+from memory.dataset import read_datasets
+
+
+def _cluster_count(value: str) -> int | None:
+    if value == "auto":
+        return None
+    try:
+        return int(value)
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is neither a whole number nor 'auto'") from None
+
+
+@click.command("process")
+@click.argument("datasets", nargs=-1, required=True,
+                type=click.Path(file_okay=False, path_type=Path))
+@click.option("-o", "--output", "model_folder", required=True,
+              type=click.Path(file_okay=False, path_type=Path),
+              help="Model folder to write (created; an existing model there is replaced).")
+@click.option("--method", type=click.Choice(METHODS), default="neural-gas", show_default=True,
+              help="Clustering method.")
+@click.option("--clusters", default="auto", show_default=True,
+              help="Number of states, or 'auto': area / step^2 x 4 headings (thesis 4.3.1).")
+@click.option("--pca", type=click.IntRange(min=1), default=None,
+              help="Project onto this many principal components before clustering.")
+@click.option("--area-m2", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Explored floor area [m^2], for --clusters auto.")
+@click.option("--step-mm", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Exploration step length [mm], for --clusters auto.")
+@click.option("--on-bad", type=click.Choice(["stop", "skip"]), default="stop", show_default=True,
+              help="A bad row or picture stops processing, or is reported and left out.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Clustering seed.")
+@click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=None, help="Feature cache folder [default: none].")
+@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True,
+              help="Feature extraction processes.")
+def process(datasets, model_folder, method, clusters, pca, area_m2, step_mm, on_bad, seed,
+            cache_dir, workers) -> None:
+    """Learn a model (states + transition counts) from DATASET folders."""
+    clock = RealClock()
+    started_s = clock.now()
+    options = ProcessOptions(method=method, clusters=_cluster_count(clusters), pca=pca,
+                             area_m2=area_m2, step_mm=step_mm, on_bad=on_bad, seed=seed,
+                             cache_dir=cache_dir, workers=workers)
+    report = _report_skipped
+    read = read_datasets(datasets, on_bad=on_bad, report=report)
+    model = build_model(read, options, progress=_progress_bar, report=report)
+    save_model(model_folder, model)
+    summary = ProcessSummary.of(model)
+    _print_summary(model_folder, summary, model.enforced_actions, clock.now() - started_s)
+
+
+def _report_skipped(message: str) -> None:
+    click.echo(f"skipped: {message}", err=True)
+
+
+@contextmanager
+def _progress_bar(label: str, total: int) -> Iterator[Callable[[int], None]]:
+    with click.progressbar(length=total, label=label, file=sys.stderr,
+                           show_pos=True) as bar:
+        yield bar.update
+
+
+def _print_summary(folder: Path, summary: ProcessSummary, enforced: tuple[str, ...],
+                   elapsed_s: float) -> None:
+    actions = ", ".join(f"{a} (enforced)" if a in enforced else a for a in summary.actions)
+    click.echo(f"wrote model {folder}")
+    click.echo(f"  pictures     {summary.pictures}" +
+               (f" ({summary.skipped} skipped)" if summary.skipped else ""))
+    click.echo(f"  states       {summary.states} ({summary.empty_states} without a picture)")
+    click.echo(f"  transitions  {summary.transitions} over {len(summary.actions)} actions: {actions}")
+    click.echo(f"  time         {elapsed_s:.1f} s")

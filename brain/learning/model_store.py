@@ -1,0 +1,204 @@
+"""The model folder: everything the navigator needs, versioned and checked on load.
+
+    MODEL/
+      model.json        format_version, PHOG settings, clustering method and
+                        parameters, action names, enforced actions, dataset
+                        provenance (folders, rows, picture digest), creation time
+      quantizer.npz     the states: cluster centres and radii (and PCA projection)
+      transitions.npz   the transition counts C(s, a, s'), C(s, a), reward sums
+
+A model only makes sense with the feature settings it was built with: a descriptor
+made with other Canny thresholds lands in the wrong cluster without any error. So
+``load_model(folder, expected_settings)`` compares the saved PHOG settings with the
+caller's and raises ModelMismatchError naming each differing setting. Files are
+written to a temporary name and renamed, so a crash never leaves half a model.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from brain.learning.errors import LearningError, ModelMismatchError
+from brain.learning.phog import PhogSettings
+from brain.learning.states import StateQuantizer
+from brain.learning.transitions import TransitionCounts
+
+FORMAT_VERSION = 1
+MODEL_FILE = "model.json"
+QUANTIZER_FILE = "quantizer.npz"
+TRANSITIONS_FILE = "transitions.npz"
+
+
+@dataclass
+class Model:
+    """A learned world: states (quantizer), their transition counts, and how both
+    were made.
+
+    ``enforced_actions`` are actions the robot suffers but never chooses (the
+    thesis's "obstacle" escape): they are counted in the model and ignored by action
+    selection.
+    """
+
+    settings: PhogSettings
+    quantizer: StateQuantizer
+    counts: TransitionCounts
+    clustering: dict[str, Any] = field(default_factory=dict)
+    enforced_actions: tuple[str, ...] = ()
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.enforced_actions = tuple(self.enforced_actions)
+        unknown = [a for a in self.enforced_actions if a not in self.counts.actions]
+        if unknown:
+            raise LearningError(f"enforced action(s) {', '.join(unknown)} are not model actions "
+                                f"({', '.join(self.counts.actions)})")
+        if self.quantizer.n_states != self.counts.n_states:
+            raise LearningError(f"the quantizer has {self.quantizer.n_states} states but the "
+                                f"transition counts {self.counts.n_states}")
+
+    @property
+    def actions(self) -> list[str]:
+        return list(self.counts.actions)
+
+    @property
+    def n_states(self) -> int:
+        return self.counts.n_states
+
+    @property
+    def selectable_actions(self) -> list[str]:
+        return [a for a in self.counts.actions if a not in self.enforced_actions]
+
+
+def save_model(folder: str | os.PathLike, model: Model) -> Path:
+    """Write ``model`` into ``folder`` (created if needed); returns the folder."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise LearningError(f"{folder}: cannot create the model folder ({exc.strerror})") from exc
+    description = {
+        "format_version": FORMAT_VERSION,
+        "feature_settings": model.settings.to_dict(),
+        "clustering": model.clustering,
+        "n_states": model.n_states,
+        "actions": model.actions,
+        "enforced_actions": list(model.enforced_actions),
+        "provenance": model.provenance,
+        "files": {"quantizer": QUANTIZER_FILE, "transitions": TRANSITIONS_FILE},
+    }
+    _write_npz(folder / QUANTIZER_FILE, model.quantizer.to_arrays())
+    _write_npz(folder / TRANSITIONS_FILE, model.counts.to_arrays())
+    _write_atomically(folder / MODEL_FILE,
+                      (json.dumps(description, indent=2, sort_keys=True) + "\n").encode())
+    return folder
+
+
+def load_model(folder: str | os.PathLike, expected_settings: PhogSettings | None = None) -> Model:
+    """Read a model folder; ModelMismatchError if it was built with other PHOG
+    settings than ``expected_settings``, LearningError naming the file if a file is
+    missing or corrupt."""
+    folder = Path(folder)
+    description_path = folder / MODEL_FILE
+    try:
+        description = json.loads(description_path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise LearningError(f"{description_path}: no model here; build one with "
+                            f"'brain process DATASET -o {folder}'") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise LearningError(f"{description_path}: corrupt model description ({exc}); "
+                            f"rebuild it with 'brain process'") from None
+    if not isinstance(description, dict):
+        raise LearningError(f"{description_path}: corrupt model description (not a JSON object); "
+                            f"rebuild it with 'brain process'")
+    version = description.get("format_version")
+    if version != FORMAT_VERSION:
+        raise LearningError(f"{description_path}: model format version {version!r}, this "
+                            f"program reads version {FORMAT_VERSION}; rebuild it with 'brain process'")
+    try:
+        settings = PhogSettings.from_dict(description["feature_settings"])
+        actions = [str(a) for a in description["actions"]]
+        enforced = tuple(str(a) for a in description.get("enforced_actions", []))
+        clustering = dict(description.get("clustering", {}))
+        provenance = dict(description.get("provenance", {}))
+    except (KeyError, TypeError, ValueError, LearningError) as exc:
+        raise LearningError(f"{description_path}: corrupt model description (bad or missing "
+                            f"{exc}); rebuild it with 'brain process'") from None
+    if expected_settings is not None:
+        _check_settings(folder, settings, expected_settings)
+
+    quantizer_arrays = _read_npz(folder / QUANTIZER_FILE)
+    transition_arrays = _read_npz(folder / TRANSITIONS_FILE)
+    try:
+        quantizer = StateQuantizer.from_arrays(quantizer_arrays)
+    except (LearningError, KeyError, ValueError, TypeError) as exc:
+        raise LearningError(f"{folder / QUANTIZER_FILE}: corrupt state quantizer ({exc}); "
+                            f"rebuild the model with 'brain process'") from None
+    try:
+        counts = TransitionCounts.from_arrays(transition_arrays)
+    except LearningError as exc:
+        raise LearningError(f"{folder / TRANSITIONS_FILE}: {exc}; rebuild the model with "
+                            f"'brain process'") from None
+    if counts.actions != actions:
+        raise LearningError(f"{folder / TRANSITIONS_FILE}: actions {counts.actions} differ from "
+                            f"{MODEL_FILE}'s {actions}; rebuild the model with 'brain process'")
+    try:
+        return Model(settings=settings, quantizer=quantizer, counts=counts, clustering=clustering,
+                     enforced_actions=enforced, provenance=provenance)
+    except LearningError as exc:
+        raise LearningError(f"{folder}: inconsistent model ({exc}); rebuild it with "
+                            f"'brain process'") from None
+
+
+def _check_settings(folder: Path, saved: PhogSettings, expected: PhogSettings) -> None:
+    saved_values, expected_values = saved.to_dict(), expected.to_dict()
+    differing = [name for name in sorted(set(saved_values) | set(expected_values))
+                 if saved_values.get(name) != expected_values.get(name)]
+    if differing:
+        model_side = ", ".join(f"{n}={saved_values.get(n)!r}" for n in differing)
+        caller_side = ", ".join(f"{n}={expected_values.get(n)!r}" for n in differing)
+        raise ModelMismatchError(
+            f"{folder}: model built with feature settings {model_side} but these features use "
+            f"{caller_side}; rebuild the model with 'brain process' or use its settings")
+
+
+def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    temporary = path.with_name(path.name + ".tmp")
+    try:
+        with open(temporary, "wb") as handle:
+            np.savez(handle, **arrays)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temporary, path)
+    except OSError as exc:
+        raise LearningError(f"{path}: cannot write ({exc.strerror})") from exc
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
+    temporary = path.with_name(path.name + ".tmp")
+    try:
+        with open(temporary, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temporary, path)
+    except OSError as exc:
+        raise LearningError(f"{path}: cannot write ({exc.strerror})") from exc
+
+
+def _read_npz(path: Path) -> dict[str, np.ndarray]:
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            return {name: archive[name] for name in archive.files}
+    except FileNotFoundError:
+        raise LearningError(f"{path}: missing model file; rebuild the model with "
+                            f"'brain process'") from None
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise LearningError(f"{path}: corrupt model file ({exc}); rebuild the model with "
+                            f"'brain process'") from None

@@ -1,0 +1,346 @@
+"""The navigation API: from pictures to action names, learning while it drives.
+
+``Navigator`` is what the navigate behaviour -- or any other program with a camera
+and a set of named actions -- talks to (thesis 4.3.2, "Testing Behavior")::
+
+    navigator = Navigator.load("model")           # or Navigator(model)
+    navigator.set_goal_picture(goal_image)        # or set_goal_states([...])
+    while True:
+        navigator.observe(camera_image)           # where am I?
+        if navigator.at_goal:
+            break
+        choice = navigator.next_action()          # ActionChoice(name, state, ...)
+        outcome = robot.do(choice.name)           # the caller's business
+        navigator.report(choice.name, outcome)    # what was actually done
+
+Nothing here knows the Pioneer, the simulator or the thesis's three actions: the
+action names come from the model, pictures from any camera (PHOG cells are relative
+to the picture size), and a caller without pictures can pass feature vectors.
+
+Where am I: a nearest-centre answer alone is fooled by look-alike scenes (thesis
+2.4). ``StateBelief`` is a discrete Bayes filter over the states: the belief is
+carried through the learned transition model by the reported action and multiplied
+by an observation likelihood from the distances to every state's centre; the most
+probable state wins. A look-alike elsewhere in the map is unlikely after the
+robot's recent history, so it is not chosen.
+
+Learning while driving: each report of (action, outcome) followed by the next
+observation adds one count C(previous state, action, new state), and prioritized
+sweeping brings the plan up to date in a few backups instead of a full replan.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from brain.learning.errors import LearningError
+from brain.learning.model_store import Model, load_model
+from brain.learning.phog import PhogSettings, phog_descriptor
+from brain.learning.policy import choose_action
+from brain.learning.policy_iteration import policy_iteration
+from brain.learning.prioritized_sweeping import PrioritizedSweeper
+from brain.learning.states import Localization
+from brain.learning.value_iteration import PlanResult, value_iteration
+
+# How a goal is first planned; learned steps are then always folded in by
+# prioritized sweeping. "random" is the thesis's baseline: random actions.
+PLANNERS = ("value-iteration", "policy-iteration", "prioritized-sweeping", "random")
+_UNKNOWN_ACTION = -1  # reported action the model has no column for
+
+
+@dataclass(frozen=True)
+class ActionChoice:
+    """What to do next: the action's name, the state it was chosen in, how probable
+    that state is (the belief, 0..1), and whether it is the plan's best action
+    (False: an exploration draw, or no action of this state is known yet)."""
+
+    name: str
+    state: int
+    confidence: float
+    greedy: bool
+
+
+class StateBelief:
+    """A discrete Bayes filter over the model's states.
+
+    Prediction moves the belief through T of the executed action (mass of states
+    where that action was never tried spreads evenly: the model does not know where
+    it goes); a small ``floor`` of even probability keeps every state possible, so
+    a wrong belief recovers. Correction weighs each state by
+    ``exp(-(d_s^2 - d_min^2) / (2 scale^2))``, d_s the distance of the observation to
+    state s's centre and ``scale`` the typical training distance to a centre.
+    """
+
+    def __init__(self, n_states: int, scale: float, floor: float = 0.02) -> None:
+        if not scale > 0:
+            raise LearningError(f"observation scale must be positive, got {scale}")
+        if not 0.0 < floor < 1.0:
+            raise LearningError(f"belief floor must lie in (0, 1), got {floor}")
+        self.n_states = n_states
+        self.scale = float(scale)
+        self.floor = float(floor)
+        self.probabilities = np.full(n_states, 1.0 / n_states)
+
+    def reset(self) -> None:
+        """Forget where the robot is (it was carried away, or just switched on)."""
+        self.probabilities = np.full(self.n_states, 1.0 / self.n_states)
+
+    def predict(self, T_action: sp.csr_matrix) -> None:
+        """Carry the belief through one action's (S, S) transition matrix."""
+        belief = self.probabilities
+        moved = T_action.T @ belief
+        unknown = np.diff(T_action.indptr) == 0
+        moved += belief[unknown].sum() / self.n_states
+        self.probabilities = self._with_floor(moved)
+
+    def correct(self, distances: np.ndarray) -> None:
+        """Weigh the belief by an observation's distances to every centre."""
+        squared = np.asarray(distances, dtype=np.float64) ** 2
+        log_likelihood = -(squared - squared.min()) / (2.0 * self.scale ** 2)
+        posterior = self._with_floor(self.probabilities) * np.exp(log_likelihood)
+        self.probabilities = posterior / posterior.sum()
+
+    @property
+    def most_probable(self) -> int:
+        return int(np.argmax(self.probabilities))
+
+    def _with_floor(self, belief: np.ndarray) -> np.ndarray:
+        total = belief.sum()
+        belief = belief / total if total > 0 else np.full(self.n_states, 1.0 / self.n_states)
+        return (1.0 - self.floor) * belief + self.floor / self.n_states
+
+
+class Navigator:
+    """Localize, plan to a goal and choose actions on a learned ``Model``.
+
+    ``epsilon``: exploration rate of the epsilon-greedy choice (0.1 in the thesis's
+    experiments). ``goal_value``, ``discount`` and ``threshold`` [value units] set
+    value iteration (thesis 4.3); ``min_priority`` (lambda) and ``max_updates``
+    (U_max) the prioritized sweeping after each learned step. ``planner`` (one of
+    PLANNERS) makes the first plan of a goal. ``learn`` False keeps the model
+    unchanged. ``rng`` draws the exploration; pass a seeded generator for
+    repeatable runs.
+    """
+
+    def __init__(self, model: Model, epsilon: float = 0.1, planner: str = "value-iteration",
+                 rng: np.random.Generator | None = None, goal_value: float = 100.0,
+                 discount: float = 0.9, threshold: float = 1e-3, min_priority: float = 1e-2,
+                 max_updates: int = 1000, learn: bool = True,
+                 observation_scale: float | None = None, belief_floor: float = 0.02) -> None:
+        if not 0.0 <= epsilon <= 1.0:
+            raise LearningError(f"epsilon must lie in [0, 1], got {epsilon}")
+        if planner not in PLANNERS:
+            raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
+        if not model.selectable_actions:
+            raise LearningError("the model has no action the robot may choose "
+                                f"(all of {', '.join(model.actions)} are enforced)")
+        self.model = model
+        self.epsilon = float(epsilon)
+        self.planner = planner
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.goal_value = float(goal_value)
+        self.discount = float(discount)
+        self.threshold = float(threshold)
+        self.min_priority = float(min_priority)
+        self.max_updates = int(max_updates)
+        self.learn = learn
+        counts = model.counts
+        self._selectable = np.zeros((counts.n_states, counts.n_actions), dtype=bool)
+        for name in model.selectable_actions:
+            self._selectable[:, counts.action_index(name)] = True
+        scale = observation_scale if observation_scale is not None else _typical_radius(model)
+        self.belief = StateBelief(counts.n_states, scale, belief_floor)
+        self._goals: np.ndarray | None = None
+        self._sweeper: PrioritizedSweeper | None = None
+        self._T: sp.csr_matrix | None = None
+        self._localization: Localization | None = None
+        self._reported: int | None = None  # action index since the last observation
+        self._state_before_action: int | None = None
+        self.last_outcome: str | None = None
+
+    @classmethod
+    def load(cls, model_folder: str | os.PathLike,
+             expected_settings: PhogSettings | None = None, **options) -> "Navigator":
+        """A navigator on the model saved in ``model_folder`` (see model_store)."""
+        return cls(load_model(model_folder, expected_settings), **options)
+
+    # ------------------------------------------------------------------ goal
+    def set_goal_picture(self, image: np.ndarray, tolerance: float = 0.0) -> list[int]:
+        """Aim at the state of a goal picture; returns the goal states.
+
+        ``tolerance`` also marks every state at most that fraction farther from the
+        picture than the nearest one (0.1: 10 % farther) -- several goal clusters,
+        as thesis 5.4 suggests, so that a goal seen from a few centimetres off
+        still counts as reached."""
+        return self.set_goal_features(self.describe(image), tolerance)
+
+    def set_goal_features(self, features: np.ndarray, tolerance: float = 0.0) -> list[int]:
+        """``set_goal_picture`` for a feature vector instead of a picture."""
+        if tolerance < 0:
+            raise LearningError(f"goal tolerance must be >= 0, got {tolerance}")
+        distances = self.model.quantizer.localize(np.asarray(features)).distances.astype(float)
+        goals = np.flatnonzero(distances <= distances.min() * (1.0 + tolerance))
+        return self.set_goal_states(goals.tolist())
+
+    def set_goal_state(self, state: int) -> list[int]:
+        return self.set_goal_states([state])
+
+    def set_goal_states(self, states) -> list[int]:
+        """Aim at one or more states and plan with the navigator's planner."""
+        goals = np.unique(np.asarray(list(states), dtype=np.int64))
+        if goals.size == 0 or goals.min() < 0 or goals.max() >= self.model.n_states:
+            raise LearningError(f"goal states must be among 0..{self.model.n_states - 1}, "
+                                f"got {np.asarray(list(states)).tolist()}")
+        self._goals = goals
+        T = self._transitions()
+        rewards = self.model.counts.rewards()
+        n_actions = self.model.counts.n_actions
+        initial_values = None
+        if self.planner == "value-iteration":
+            # Converged well below lambda, or the sweeper would see the residual of
+            # value iteration as work to do after the first learned step.
+            threshold = (min(self.threshold, 0.1 * self.min_priority) if self.min_priority > 0
+                         else self.threshold)
+            initial_values = value_iteration(T, rewards, n_actions, goals, self.goal_value,
+                                             self.discount, threshold,
+                                             action_mask=self._selectable).values
+        elif self.planner == "policy-iteration":
+            initial_values = policy_iteration(T, rewards, n_actions, goals, self.goal_value,
+                                              self.discount, action_mask=self._selectable).values
+        self._sweeper = PrioritizedSweeper(T, rewards, n_actions, goals, self.goal_value,
+                                           self.discount, max_updates=self.max_updates,
+                                           min_priority=self.min_priority,
+                                           action_mask=self._selectable,
+                                           initial_values=initial_values)
+        if self.planner == "prioritized-sweeping":
+            self._sweeper.sweep_all(max_updates=sys.maxsize)
+        return goals.tolist()
+
+    @property
+    def goal_states(self) -> list[int]:
+        return [] if self._goals is None else self._goals.tolist()
+
+    @property
+    def values(self) -> np.ndarray:
+        """V of every state for the current goal (after the learned updates)."""
+        return self._require_sweeper().values
+
+    def plan(self) -> PlanResult:
+        """The current goal's values, Q and greedy policy."""
+        return self._require_sweeper().result()
+
+    # ------------------------------------------------------------------ observing
+    def describe(self, image: np.ndarray) -> np.ndarray:
+        """The model's feature vector of a picture (any size, BGR or grey uint8)."""
+        return phog_descriptor(image, self.model.settings)
+
+    def observe(self, image: np.ndarray, odom_pose=None) -> Localization:
+        """Localize on a new picture. ``odom_pose`` (x_mm, y_mm, theta_deg) is
+        accepted for callers that have it; states carry no metric position, so the
+        filter does not use it."""
+        return self.observe_features(self.describe(image))
+
+    def observe_features(self, features: np.ndarray) -> Localization:
+        """Localize on a feature vector: nearest centres, then the Bayes filter."""
+        seen = self.model.quantizer.localize(np.asarray(features))
+        if self._reported == _UNKNOWN_ACTION:
+            self.belief.reset()
+        elif self._reported is not None:
+            n = self.model.n_states
+            self.belief.predict(self._transitions()[self._reported * n:(self._reported + 1) * n])
+        self.belief.correct(seen.distances)
+        state = self.belief.most_probable
+        if self._reported not in (None, _UNKNOWN_ACTION) and self.learn:
+            self._learn_step(self._state_before_action, self._reported, state)
+        self._reported = None
+        self._localization = Localization(state=state, distance=float(seen.distances[state]),
+                                          distances=seen.distances,
+                                          confidence=float(self.belief.probabilities[state]))
+        return self._localization
+
+    @property
+    def localization(self) -> Localization | None:
+        return self._localization
+
+    @property
+    def at_goal(self) -> bool:
+        """True once the most probable state is a goal state."""
+        return (self._localization is not None and self._goals is not None
+                and self._localization.state in set(self._goals.tolist()))
+
+    # ------------------------------------------------------------------ acting
+    def next_action(self) -> ActionChoice:
+        """The epsilon-greedy action for the most probable state; a state where no
+        choosable action was ever tried gets a random one (greedy False)."""
+        if self._localization is None:
+            raise LearningError("observe a picture before asking for an action")
+        sweeper = self._require_sweeper()
+        state = self._localization.state
+        q_row = np.where(self._selectable[state], sweeper.q_row(state), -np.inf)
+        if self.planner != "random" and np.isfinite(q_row).any():
+            pick = choose_action(q_row, self.epsilon, self.rng)
+            index, greedy = pick.index, pick.greedy
+        else:
+            index, greedy = int(self.rng.choice(np.flatnonzero(self._selectable[state]))), False
+        return ActionChoice(name=self.model.counts.actions[index], state=state,
+                            confidence=self._localization.confidence, greedy=greedy)
+
+    def report(self, action: str, outcome: str = "done") -> None:
+        """The action that was actually executed since the last observation (the
+        chosen one, or an enforced one such as an obstacle escape) and how it
+        ended; the next ``observe`` learns from it. An action the model has never
+        seen (say an escape manoeuvre missing from the training data) cannot be
+        learnt: the belief forgets where the robot was instead."""
+        if self._localization is None:
+            raise LearningError("observe a picture before reporting an action")
+        names = self.model.counts.actions
+        self._reported = names.index(action) if action in names else _UNKNOWN_ACTION
+        self._state_before_action = self._localization.state
+        self.last_outcome = str(outcome)
+
+    def forget_position(self) -> None:
+        """The robot was moved by hand: start localizing from scratch."""
+        self.belief.reset()
+        self._localization = None
+        self._reported = None
+
+    # ------------------------------------------------------------------ internals
+    def _require_sweeper(self) -> PrioritizedSweeper:
+        if self._sweeper is None:
+            raise LearningError("set a goal (picture or state) before navigating")
+        return self._sweeper
+
+    def _transitions(self) -> sp.csr_matrix:
+        if self._T is None:
+            self._T = self.model.counts.stacked_probabilities()
+        return self._T
+
+    def _learn_step(self, state: int, action: int, next_state: int) -> None:
+        counts = self.model.counts
+        counts.add(state, action, next_state)
+        self._T = None
+        if self._sweeper is not None:
+            next_states, probabilities = counts.next_state_probabilities(state, action)
+            self._sweeper.update_transition(state, action, next_states, probabilities,
+                                            reward=counts.mean_reward(state, action))
+
+
+def _typical_radius(model: Model) -> float:
+    """The median training radius of the states, or, for a quantizer without radii,
+    half the median distance between neighbouring centres."""
+    radii = model.quantizer.radii
+    if radii is not None and np.any(radii > 0):
+        return float(np.median(radii[radii > 0]))
+    centres = model.quantizer.centres.astype(np.float64)
+    if len(centres) < 2:
+        return 1.0
+    squared = (np.sum(centres ** 2, axis=1)[:, None] + np.sum(centres ** 2, axis=1)[None, :]
+               - 2 * centres @ centres.T)
+    np.fill_diagonal(squared, np.inf)
+    nearest = np.sqrt(np.maximum(squared.min(axis=1), 0.0))
+    return max(float(np.median(nearest)) / 2.0, 1e-12)

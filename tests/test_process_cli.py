@@ -1,0 +1,126 @@
+"""``brain process`` on tiny datasets of a 2 x 2 grid seen by a 64 x 48 camera and
+driven with compass actions (neither the Pioneer's camera nor its actions)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from brain.commands.process import process
+from brain.extraction import FeatureExtractor
+from brain.learning.errors import LearningError
+from brain.learning.model_store import load_model
+from brain.learning.navigator import Navigator
+from brain.learning.phog import PhogSettings
+from memory.dataset import DatasetError, DatasetWriter, read_dataset
+
+MOVES = {"north": (0, 1), "south": (0, -1), "east": (1, 0), "west": (-1, 0)}
+PLACE_ANGLES_DEG = [0.0, 45.0, 90.0, 135.0]  # place = y * 2 + x
+
+
+def place_picture(place: int, rng: np.random.Generator) -> np.ndarray:
+    ys, xs = np.mgrid[0:48, 0:64]
+    direction = np.deg2rad(PLACE_ANGLES_DEG[place] + rng.uniform(-3, 3))
+    phase = (xs * np.cos(direction) + ys * np.sin(direction)) / 5.0 + rng.uniform(0, 2 * np.pi)
+    grey = (np.sin(phase) > 0) * 170.0 + 40 + rng.normal(0, 5, xs.shape)
+    return cv2.cvtColor(np.clip(grey, 0, 255).astype(np.uint8), cv2.COLOR_GRAY2BGR)
+
+
+def record_walk(folder, steps, seed, crash_after=None, bump_every=None):
+    """A random compass walk; ``crash_after``: a picture whose row was never written
+    (the process died mid-action); ``bump_every``: an enforced obstacle escape."""
+    rng = np.random.default_rng(seed)
+    x = y = 0
+    with DatasetWriter(folder) as writer:
+        for i in range(steps):
+            picture = place_picture(y * 2 + x, rng)
+            if i == crash_after:
+                writer.begin(picture, float(i), (0.0, 0.0, 0.0))
+                continue
+            if bump_every and i % bump_every == bump_every - 1:
+                writer.record(picture, float(i), (0.0, 0.0, 0.0), "obstacle", "done")
+                continue
+            action = list(MOVES)[rng.integers(4)]
+            writer.record(picture, float(i), (x * 500.0, y * 500.0, 0.0), action, "done")
+            dx, dy = MOVES[action]
+            x, y = min(max(x + dx, 0), 1), min(max(y + dy, 0), 1)
+
+
+@pytest.fixture()
+def two_days(tmp_path):
+    record_walk(tmp_path / "day1", 30, seed=1, bump_every=7)
+    record_walk(tmp_path / "day2", 20, seed=2, crash_after=10)
+    return tmp_path / "day1", tmp_path / "day2"
+
+
+def hand_counted(model, folders):
+    """C(s, a, s') recounted from the pictures with the model's own states."""
+    extractor = FeatureExtractor(model.settings, cache_dir=None, workers=1)
+    expected = np.zeros((model.counts.n_actions * model.n_states, model.n_states))
+    for folder in folders:
+        records = read_dataset(folder).records
+        states = model.quantizer.assign(extractor.extract(records))
+        for now, then, s, s2 in zip(records, records[1:], states, states[1:]):
+            if then.seq == now.seq + 1:
+                expected[model.counts.action_index(now.action) * model.n_states + s, s2] += 1
+    return expected
+
+
+def test_process_writes_a_model_the_navigator_loads(two_days, tmp_path):
+    model_folder = tmp_path / "model"
+    result = CliRunner().invoke(process, [*map(str, two_days), "-o", str(model_folder),
+                                          "--method", "kmeans", "--clusters", "4", "--seed", "3"])
+    assert result.exit_code == 0, result.output
+    # 49 rows; day1: 29 steps, day2: 19 rows of which one follows the crash gap
+    assert "pictures     49" in result.output
+    assert "states       4" in result.output
+    assert "transitions  46 over 5 actions" in result.output
+    assert "obstacle (enforced)" in result.output
+    model = load_model(model_folder, expected_settings=PhogSettings())
+    assert model.enforced_actions == ("obstacle",)
+    assert sorted(model.selectable_actions) == sorted(MOVES)
+    assert np.array_equal(model.counts.stacked_counts().toarray(), hand_counted(model, two_days))
+    assert [d["rows"] for d in model.provenance["datasets"]] == [30, 19]
+    assert model.clustering["method"] == "kmeans"
+    navigator = Navigator.load(model_folder, epsilon=0.0, rng=np.random.default_rng(0))
+    navigator.set_goal_picture(place_picture(3, np.random.default_rng(9)))
+    navigator.observe(place_picture(0, np.random.default_rng(10)))
+    assert navigator.next_action().name in MOVES
+
+
+def test_auto_cluster_count_from_area_and_step(two_days, tmp_path):
+    result = CliRunner().invoke(process, [str(two_days[0]), "-o", str(tmp_path / "m"),
+                                          "--method", "kmeans", "--area-m2", "1",
+                                          "--step-mm", "500"])
+    assert result.exit_code == 0, result.output
+    # 1 m^2 / (0.5 m)^2 x 4 headings
+    assert "states       16" in result.output
+    missing = CliRunner().invoke(process, [str(two_days[0]), "-o", str(tmp_path / "m2")])
+    assert isinstance(missing.exception, LearningError)
+    assert "--area-m2" in str(missing.exception)
+
+
+def test_too_many_clusters_for_the_pictures(two_days, tmp_path):
+    result = CliRunner().invoke(process, [str(two_days[1]), "-o", str(tmp_path / "m"),
+                                          "--clusters", "500"])
+    assert isinstance(result.exception, LearningError)
+    assert "only 19 usable pictures" in str(result.exception)
+
+
+def test_a_corrupt_picture_stops_or_is_skipped(two_days, tmp_path):
+    day1 = two_days[0]
+    (day1 / "pictures" / "000005.png").write_bytes(b"not a png")
+    stopped = CliRunner().invoke(process, [str(day1), "-o", str(tmp_path / "m"),
+                                           "--method", "kmeans", "--clusters", "4"])
+    assert isinstance(stopped.exception, DatasetError)
+    message = str(stopped.exception)
+    assert "log.csv:6" in message and "000005.png" in message and "\n" not in message
+    skipped = CliRunner().invoke(process, [str(day1), "-o", str(tmp_path / "m"), "--method",
+                                           "kmeans", "--clusters", "4", "--on-bad", "skip"])
+    assert skipped.exit_code == 0, skipped.output
+    assert "skipped:" in skipped.output and "000005.png" in skipped.output
+    assert "pictures     29 (1 skipped)" in skipped.output
+    # the steps into and out of the bad picture are gone
+    assert "transitions  27 over" in skipped.output
