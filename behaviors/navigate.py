@@ -6,8 +6,8 @@ navigator (planner + epsilon-greedy) for the next action. The outcome of every
 action goes back to the navigator so the model keeps learning. Gives up after a
 number of actions or seconds, saying which.
 
-``RandomSearch`` is the thesis's baseline: the same localization and goal test,
-but actions drawn uniformly at random.
+The thesis's random-search baseline is a navigator whose planner draws actions
+uniformly at random, with the same localization and goal test.
 """
 
 from __future__ import annotations
@@ -31,28 +31,6 @@ class ActionSource(Protocol):
     def next_action(self): ...
 
     def report(self, action: str, outcome: str) -> None: ...
-
-
-class RandomSearch:
-    """Wraps a navigator: its localization and goal test, random actions."""
-
-    def __init__(self, navigator, action_names: list[str], seed: int) -> None:
-        self.navigator = navigator
-        self.action_names = list(action_names)
-        self.rng = np.random.default_rng(seed)
-
-    def observe(self, image, odom_pose=None):
-        return self.navigator.observe(image, odom_pose)
-
-    @property
-    def at_goal(self) -> bool:
-        return self.navigator.at_goal
-
-    def next_action(self):
-        return str(self.rng.choice(self.action_names))
-
-    def report(self, action: str, outcome: str) -> None:
-        pass
 
 
 class NavigateToGoal(Behaviour):
@@ -120,4 +98,7 @@ class NavigateToGoal(Behaviour):
         if self.request is not None and result.request.request_id == self.request.request_id:
             self.request = None
             self.actions_taken += 1
+            self.navigator.report(result.request.action, result.outcome)
+        elif result.request.source == "avoid" and self.status is Status.RUNNING and self.actions_taken:
+            # The enforced back-off moved the robot too: the belief must follow it.
             self.navigator.report(result.request.action, result.outcome)

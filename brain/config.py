@@ -41,7 +41,7 @@ class SimConfig:
     world: str = "default"  # a shipped world name (brain sim worlds) or a YAML path
     seed: int = 1
     realtime: bool = False  # true: wall-clock time (teleop); false: simulated time, as fast as the CPU allows
-    start: str = "start1"  # named place the robot starts at
+    start: str = "scenario1-start-a"  # named place the robot starts at
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ _ERROR_CLASSES = [
     ("sim.errors", "SimError"),
     ("brain.learning.errors", "LearningError"),
     ("brain.config", "ConfigError"),
+    ("brain.control", "ControlError"),
 ]
 
 

@@ -19,7 +19,7 @@ sim:                           # used when robot.port is fakepioneer://
   world: default               # brain sim worlds lists them; or a path to a world YAML
   seed: 1
   realtime: false              # false: simulated time, many times faster than real; true: wall-clock (teleop)
-  start: start1                # named place the robot starts at
+  start: scenario1-start-a                # named place the robot starts at
 
 training:
   step_mm: 500                 # Z: length of the move action (the thesis used 500 and 1000)

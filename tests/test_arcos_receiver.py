@@ -159,15 +159,11 @@ def test_every_intact_packet_survives_garbage_and_arbitrary_splits(data) -> None
     assert delivered == payloads
 
 
-@PROPERTY
-@given(st.data())
-def test_bit_flips_lose_only_the_packets_they_touch_and_alter_none(data) -> None:
-    payloads = _payloads(data.draw, data.draw(st.integers(1, 8)))
+def _flip_and_receive(data, payloads, flips):
     frames = [encode_packet(payload) for payload in payloads]
     stream = bytearray(b"".join(frames))
-    flips = data.draw(st.lists(st.tuples(st.integers(0, len(stream) - 1), st.integers(0, 7)), max_size=6))
-    touched = set()
     starts = [sum(len(f) for f in frames[:i]) for i in range(len(frames))]
+    touched = set()
     for position, bit in flips:
         stream[position] ^= 1 << bit
         touched.add(max(i for i, start in enumerate(starts) if start <= position))
@@ -176,7 +172,39 @@ def test_bit_flips_lose_only_the_packets_they_touch_and_alter_none(data) -> None
     for chunk in _split(data.draw, bytes(stream)):
         delivered += receiver.data_received(chunk)
     delivered += receiver.flush()
-    # Every delivery is an original, unaltered, in order; every untouched one arrives.
-    indices = [payloads.index(p) for p in delivered]
+    return delivered, touched
+
+
+@PROPERTY
+@given(st.data())
+def test_bit_flips_anywhere_lose_only_the_packets_they_touch(data) -> None:
+    """Flips anywhere, several per packet: every untouched packet still arrives in
+    order. Two flips can cancel in a 16-bit sum (the same bit, opposite directions,
+    in two words) and a flipped count over zero bytes can frame another valid
+    packet: those are the checksum's own blind spots, so foreign deliveries are
+    bounded by the flips, not forbidden."""
+    payloads = _payloads(data.draw, data.draw(st.integers(1, 8)))
+    length = sum(len(encode_packet(p)) for p in payloads)
+    flips = data.draw(st.lists(st.tuples(st.integers(0, length - 1), st.integers(0, 7)), max_size=6))
+    delivered, touched = _flip_and_receive(data, payloads, flips)
+    originals = [p for p in delivered if p in payloads]
+    indices = [payloads.index(p) for p in originals]
     assert indices == sorted(set(indices))
     assert set(range(len(payloads))) - touched <= set(indices)
+    assert len(delivered) - len(originals) <= len(flips)
+
+
+@PROPERTY
+@given(st.data())
+def test_one_flipped_bit_in_a_packet_is_always_caught(data) -> None:
+    """A single flipped bit in a packet's payload or checksum changes the 16-bit sum
+    by a power of two: it is always detected, so no altered packet is delivered."""
+    payloads = _payloads(data.draw, data.draw(st.integers(1, 8)))
+    frames = [encode_packet(payload) for payload in payloads]
+    starts = [sum(len(f) for f in frames[:i]) for i in range(len(frames))]
+    chosen = data.draw(st.sets(st.integers(0, len(frames) - 1), max_size=len(frames)))
+    flips = [(starts[i] + data.draw(st.integers(3, len(frames[i]) - 1)), data.draw(st.integers(0, 7)))
+             for i in sorted(chosen)]
+    delivered, touched = _flip_and_receive(data, payloads, flips)
+    assert all(p in payloads for p in delivered)
+    assert [payloads.index(p) for p in delivered] == [i for i in range(len(payloads)) if i not in touched]

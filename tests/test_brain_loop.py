@@ -2,7 +2,10 @@
 ``ActionBody`` interface) and scripted sensor readings in Memory; the same loop over
 the fake Pioneer's bytes is covered by the end-to-end tests."""
 
+import threading
+
 import numpy as np
+import pytest
 
 from behaviors.avoid import AvoidObstacles
 from behaviors.base import ActionSet, Status
@@ -54,10 +57,21 @@ class ScriptedBody:
             self.action[4] = self._fraction()
 
 
+STOP_CAMERAS = threading.Event()
+
+
+@pytest.fixture(autouse=True)
+def stop_cameras_after_each_test():
+    STOP_CAMERAS.clear()
+    yield
+    STOP_CAMERAS.set()
+
+
 def camera_frames(clock, memory, period_s=0.5):
+    """A camera thread on the clock; it ends with the test."""
     def run():
         value = 0
-        while True:
+        while not STOP_CAMERAS.is_set():
             memory.put(names.CAMERA_FRAME, np.full((8, 8, 3), value % 256, np.uint8))
             value += 1
             clock.sleep(period_s)

@@ -1,0 +1,159 @@
+"""``brain demo`` and ``brain benchmark navigation``: the thesis's experiments, end to end,
+on the built-in simulated arena."""
+
+from __future__ import annotations
+
+import json
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+import click
+
+from brain.config import BrainConfig, load_config
+
+
+def _progress(label: str, length: int):
+    return click.progressbar(length=length, label=label, show_pos=True, show_eta=False, file=click.get_text_stream("stderr"))
+
+
+def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, methods: list[str],
+                   test_world: str | None, clusters: str, method: str, pca: int, seed: int) -> dict:
+    from brain.experiments import (
+        navigate_once,
+        results_table,
+        scenario_runs,
+        write_results_json,
+        write_trails,
+    )
+    from brain.learning.navigator import Navigator
+    from brain.processing import ProcessOptions, ProcessSummary, build_model
+    from brain.learning.model_store import save_model
+    from brain.session import RobotSession
+    from memory.dataset import read_datasets
+
+    out.mkdir(parents=True, exist_ok=True)
+    dataset = out / "dataset"
+    model_folder = out / "model"
+    timings = {}
+
+    began = time.perf_counter()
+    with RobotSession(config) as session:
+        from brain.experiments import train
+
+        with _progress("training (random wander)", steps) as bar:
+            train(session, steps, dataset, bar.update)
+        timings["train_s"] = time.perf_counter() - began
+        click.echo(f"trained: {steps} actions in {session.clock.now():.0f} s of robot time "
+                   f"({timings['train_s']:.0f} s real)", err=True)
+
+    began = time.perf_counter()
+    datasets = read_datasets([dataset], on_bad="skip", report=lambda m: click.echo(m, err=True))
+    options = ProcessOptions(method=method, clusters=None if clusters == "auto" else int(clusters),
+                             pca=pca or None, seed=seed, area_m2=config.processing.arena_m2,
+                             step_mm=config.training.step_mm, on_bad="skip", cache_dir=out / "features-cache")
+
+    @contextmanager
+    def progress(label: str, total: int):
+        with _progress(label, total) as bar:
+            yield bar.update
+
+    model = build_model(datasets, options, progress=progress, report=lambda m: click.echo(m, err=True))
+    save_model(model_folder, model)
+    timings["process_s"] = time.perf_counter() - began
+    summary = ProcessSummary.of(model)
+    click.echo(f"processed: {summary.pictures} pictures -> {summary.states} states "
+               f"({summary.empty_states} empty), {summary.transitions} transitions "
+               f"in {timings['process_s']:.0f} s", err=True)
+
+    navigation_config = config
+    if test_world:
+        navigation_config = config.with_overrides(sim={"world": test_world})
+    results = []
+    began = time.perf_counter()
+    with RobotSession(navigation_config) as session:
+        plan = [(sc, st, g, m, r) for sc, st, g in scenario_runs(session.arena.world) for m in methods for r in range(runs)]
+        with _progress("navigating (scenarios x methods x runs)", len(plan)) as bar:
+            for index, (scenario, start, goal, nav_method, run) in enumerate(plan):
+                def factory(planner=nav_method, run_seed=seed * 1000 + index):
+                    return Navigator.load(model_folder, epsilon=config.navigation.epsilon, planner=planner,
+                                          rng=np.random.default_rng(run_seed))
+
+                results.append(navigate_once(session, factory, scenario, start, goal, nav_method, run))
+                bar.update(1)
+        world = session.arena.world
+    timings["navigate_s"] = time.perf_counter() - began
+
+    table = results_table(results)
+    trails = write_trails(results, world, out / "trails")
+    summary = {
+        "training_actions": steps,
+        "states": int(model.n_states),
+        "clusters_setting": clusters,
+        "method": method,
+        "test_world": test_world or config.sim.world,
+        "timings_s": timings,
+    }
+    write_results_json(results, out / "results.json", summary)
+    click.echo(table)
+    click.echo(f"trails: {len(trails)} pictures in {out / 'trails'}; results: {out / 'results.json'}")
+    return summary
+
+
+_COMMON = [
+    click.option("--config", "config_path", type=click.Path(dir_okay=False), default=None,
+                 help="YAML config (default: the built-in simulator)."),
+    click.option("--out", type=click.Path(file_okay=False), default="robot-brain-data/demo", show_default=True,
+                 help="Folder for the dataset, model, trails and results."),
+    click.option("--steps", type=click.IntRange(min=50), default=2500, show_default=True,
+                 help="Training actions (random wander)."),
+    click.option("--runs", type=click.IntRange(min=1), default=5, show_default=True,
+                 help="Runs per scenario start and method (the thesis: 5)."),
+    click.option("--seed", type=int, default=1, show_default=True),
+]
+
+
+def common(f):
+    for option in reversed(_COMMON):
+        f = option(f)
+    return f
+
+
+@click.command()
+@common
+def demo(config_path, out, steps, runs, seed):
+    """Train, process and navigate the thesis's three scenarios on the simulator."""
+    config = load_config(config_path)
+    config = config.with_overrides(sim={"seed": seed}, navigation={"max_time_s": 500.0, "max_actions": 200})
+    run_experiment(config, Path(out), steps, runs, ["value-iteration", "random"], None,
+                   config.processing.clusters, config.processing.method, config.processing.pca, seed)
+
+
+@click.group()
+def benchmark():
+    """Experiments with every knob exposed."""
+
+
+@benchmark.command()
+@common
+@click.option("--method", type=click.Choice(["neural-gas", "kmeans"]), default="neural-gas", show_default=True)
+@click.option("--clusters", default="auto", show_default=True, help="A number, or auto.")
+@click.option("--pca", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option("--epsilon", type=click.FloatRange(0, 1), default=0.1, show_default=True)
+@click.option("--planner", "planners", multiple=True, default=["value-iteration", "random"], show_default=True,
+              type=click.Choice(["value-iteration", "prioritized-sweeping", "policy-iteration", "random"]))
+@click.option("--world", default=None, help="Training world (default: the config's).")
+@click.option("--test-world", default=None, help="World variant for navigation: 'another day', e.g. default-changed.")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None,
+              help="Also write the summary here (results.json is always written in --out).")
+def navigation(config_path, out, steps, runs, seed, method, clusters, pca, epsilon, planners, world, test_world, json_path):
+    """The navigation experiment with every knob exposed; results also as JSON."""
+    config = load_config(config_path)
+    sim = {"seed": seed, **({"world": world} if world else {})}
+    config = config.with_overrides(sim=sim, navigation={"epsilon": epsilon},
+                                   processing={"method": method, "clusters": clusters, "pca": pca})
+    summary = run_experiment(config, Path(out), steps, runs, list(planners), test_world, clusters, method, pca, seed)
+    if json_path:
+        Path(json_path).write_text(json.dumps(summary, indent=2))

@@ -1,0 +1,146 @@
+"""``brain run``: the robot brain as a long-running service.
+
+One poll loop (the Brain's cycle) on the main thread. The control socket's thread
+only validates requests and queues them; the loop picks them up between cycles, so
+no command ever races the Brain. SIGTERM/SIGINT only set a flag; the loop then
+stops the motors, flushes Memory, closes the port and returns exit status 0.
+systemd hears READY once the robot is connected and a WATCHDOG ping every half
+watchdog interval while the loop lives. A daemon serves people, so it always runs
+on wall-clock time, the simulator included (simulated time is for ``brain demo`` and
+``--standalone`` runs).
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from brain.config import BrainConfig
+from brain.control import ControlServer
+from brain.session import RobotSession
+from brain.signals import ShutdownSignals
+from brain.systemd import SystemdNotifier
+from memory.clock import RealClock
+
+log = logging.getLogger("brain.daemon")
+
+_REPLY_TIMEOUT_S = 2.0  # [s, wall clock] the socket thread waits this long for the loop (the client waits 5 s)
+
+
+@dataclass
+class QueuedCommand:
+    request: dict
+    done: threading.Event = field(default_factory=threading.Event)
+    reply: dict | None = None
+
+
+class BrainDaemon:
+    def __init__(self, config: BrainConfig, session: RobotSession | None = None,
+                 notifier: SystemdNotifier | None = None) -> None:
+        self.config = config
+        self.session = session
+        self.notifier = notifier or SystemdNotifier()
+        self._commands: queue.Queue[QueuedCommand] = queue.Queue()
+        self._teleop = None
+        self._quit = False
+
+    # -- the socket thread's side ----------------------------------------------------
+    def handle(self, request: dict) -> dict:
+        """Called on the control socket's thread with a validated request."""
+        if request["command"] == "status":
+            return {"ok": True, "result": self._status()}
+        command = QueuedCommand(request)
+        self._commands.put(command)
+        self.session.clock.notify()
+        if not command.done.wait(_REPLY_TIMEOUT_S):
+            return {"ok": False, "error": "the brain loop did not take the command in time", "code": "busy"}
+        return command.reply
+
+    def _status(self) -> dict:
+        status = self.session.status()
+        status["pose"] = list(status["pose"]) if status["pose"] else None
+        status["sonar"] = {str(k): v for k, v in (status["sonar"] or {}).items()}
+        return status
+
+    # -- the loop's side -----------------------------------------------------------
+    def _execute(self, request: dict) -> dict:
+        session = self.session
+        name = request["command"]
+        if name == "stop":
+            session.stop_mode()
+            return {"mode": "idle"}
+        if name == "train" and request.get("mode", "auto") == "auto":
+            explore = session.start_training(int(request.get("steps", 100)), request.get("dataset"))
+            return {"mode": "training", "steps": explore.steps, "dataset": str(session.recorder.folder)}
+        if name == "train":
+            self._teleop = session.start_teleop(record=True, dataset=request.get("dataset"))
+            return {"mode": "teleop", "recording": True, "dataset": str(session.recorder.folder)}
+        if name == "navigate":
+            from brain.learning.navigator import Navigator
+            from memory.dataset import load_picture
+
+            goal = load_picture(request["goal"])
+            model = request.get("model") or self.config.navigation.model
+            navigator = Navigator.load(model, epsilon=self.config.navigation.epsilon,
+                                       planner=request.get("planner") or self.config.navigation.planner)
+            navigator.set_goal_picture(goal)
+            session.start_navigation(navigator)
+            return {"mode": "testing", "goal": request["goal"], "model": str(model)}
+        if name == "teleop":
+            key = request["key"]
+            if self._teleop is None or session.brain.mode != "teleop":
+                self._teleop = session.start_teleop(record=False)
+            if key == "record":
+                session.set_recording(not session.brain.recorder)
+                return {"recording": bool(session.brain.recorder)}
+            self._teleop.command(key)
+            return {"key": key}
+        raise ValueError(f"unknown command {name!r}")
+
+    def _drain_commands(self) -> None:
+        while True:
+            try:
+                command = self._commands.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                command.reply = {"ok": True, "result": self._execute(command.request)}
+            except Exception as exc:  # a failed command must not take the daemon down
+                log.warning("command %s failed: %s", command.request.get("command"), exc)
+                command.reply = {"ok": False, "error": str(exc), "code": "failed"}
+            command.done.set()
+
+    def run(self) -> int:
+        if self.session is None:
+            self.session = RobotSession(self.config, clock=RealClock(), log_memory=True)
+        session = self.session
+        with ShutdownSignals(wake=lambda: session.brain.request_stop() if session.brain else None) as signals:
+            session.open()
+            server = ControlServer(self.config.daemon.socket, self.handle)
+            server.start()
+            clock = session.clock
+            ping_every_s = self.notifier.watchdog_interval_s()
+            last_ping = [time.monotonic()]  # systemd's watchdog counts wall-clock time
+
+            def on_cycle() -> None:
+                self._drain_commands()
+                if ping_every_s and time.monotonic() - last_ping[0] >= ping_every_s:
+                    self.notifier.watchdog()
+                    last_ping[0] = time.monotonic()
+
+            self.notifier.ready()
+            self.notifier.status(f"connected to {self.config.robot.port}")
+            log.info("robot-brain running; control socket %s", self.config.daemon.socket)
+            try:
+                with clock.participant():
+                    session.brain.run(until=lambda: signals.requested or self._quit, on_cycle=on_cycle)
+            finally:
+                self.notifier.stopping()
+                server.close()
+                session.close()
+        log.info("robot-brain stopped (%s)", signals.signal_name or "quit")
+        return 0

@@ -1,0 +1,185 @@
+"""The thesis's experiments on the simulator (sections 5.3-5.4): train by wandering,
+process, then navigate the three scenarios with the learned model and with random
+search, and tell the results the way tables 4 and 5 do.
+
+Success is reported twice, because both matter: the brain's own "goal reached"
+(it localized the goal's state and stopped, as in the thesis) and whether the
+robot really stands at the goal (ground truth from the simulator, within a step
+and 45 degrees). The ground truth is read here, by the experimenter, never by the
+brain.
+"""
+
+from __future__ import annotations
+
+import bisect
+import csv
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import cv2
+
+from behaviors.base import Status
+from brain.session import RobotSession
+from memory.dataset import read_dataset
+
+AT_GOAL_MM = 500.0  # [mm] ground-truth tolerance: one step
+AT_GOAL_DEG = 45.0  # [deg]
+
+
+@dataclass
+class RunResult:
+    scenario: str
+    start: str
+    goal: str
+    method: str
+    run: int
+    reached: bool  # the brain stopped, believing it is at the goal
+    truly_at_goal: bool  # ground truth at the moment it stopped (or gave up)
+    actions: int
+    time_s: float  # [s] simulated
+    reason: str
+    final_error_mm: float
+    trail: list = field(default_factory=list)  # true (x_mm, y_mm, theta_deg) along the run
+
+    @property
+    def success(self) -> bool:
+        return self.reached and self.truly_at_goal
+
+
+def pose_error(pose, goal) -> tuple[float, float]:
+    distance = math.hypot(pose[0] - goal[0], pose[1] - goal[1])
+    heading = abs((pose[2] - goal[2] + 180.0) % 360.0 - 180.0)
+    return distance, heading
+
+
+def true_pose_at(truth_log, times: list[float], t_s: float):
+    """The simulator's true pose at time ``t_s`` (the last one logged before it);
+    ``times`` are the log's timestamps."""
+    index = max(0, bisect.bisect_right(times, t_s) - 1)
+    return truth_log[index][1:]
+
+
+def write_ground_truth(dataset: Path, truth_log) -> Path:
+    """``truth.csv`` beside the log: where each picture was really taken. For
+    evaluation only: nothing in the brain reads it."""
+    rows = read_dataset(dataset).records
+    times = [row[0] for row in truth_log]
+    path = Path(dataset) / "truth.csv"
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(("picture", "true_x_mm", "true_y_mm", "true_theta_deg"))
+        for record in rows:
+            x, y, theta = true_pose_at(truth_log, times, record.timestamp_s)
+            writer.writerow((record.picture, f"{x:.1f}", f"{y:.1f}", f"{theta:.2f}"))
+    return path
+
+
+def train(session: RobotSession, steps: int, dataset: Path, progress: Callable[[int], None] | None = None) -> int:
+    """Wander ``steps`` actions, recording pictures and actions into ``dataset``
+    (and, on the simulator, where each picture was really taken: truth.csv)."""
+    explore = session.start_training(steps, dataset)
+    done = [0]
+
+    def tick() -> None:
+        if progress is not None and explore.done_steps != done[0]:
+            progress(explore.done_steps - done[0])
+            done[0] = explore.done_steps
+
+    session.run_mode(on_cycle=tick)
+    session.set_recording(False)
+    if session.arena is not None and session.arena.body.truth_log is not None:
+        write_ground_truth(dataset, session.arena.body.truth_log)
+    return explore.done_steps
+
+
+def navigate_once(session: RobotSession, navigator_factory, scenario: str, start: str, goal: str,
+                  method: str, run: int) -> RunResult:
+    """One run: the robot is put at ``start``, shown a picture taken at ``goal``, and
+    navigates with a fresh navigator from ``navigator_factory()``."""
+    arena = session.arena
+    places = arena.world.places
+    goal_pose = (places[goal].x_mm, places[goal].y_mm, places[goal].theta_deg)
+    start_pose = (places[start].x_mm, places[start].y_mm, places[start].theta_deg)
+    # The experimenter shows the robot its goal: a picture taken there, now.
+    arena.place_robot(goal_pose)
+    goal_picture = session.take_picture()
+    arena.place_robot(start_pose)
+    session.take_picture()  # the next picture the brain sees is from the start
+    navigator = navigator_factory()
+    navigator.set_goal_picture(goal_picture)
+    truth = arena.body.truth_log
+    first = len(truth) if truth is not None else 0
+    behaviour = session.start_navigation(navigator)
+    session.run_mode()
+    trail = [tuple(p[1:]) for p in truth[first:]] if truth is not None else []
+    error_mm, error_deg = pose_error(arena.body.true_pose, goal_pose)
+    return RunResult(scenario, start, goal, method, run, behaviour.status is Status.SUCCESS,
+                     error_mm <= AT_GOAL_MM and error_deg <= AT_GOAL_DEG, behaviour.actions_taken,
+                     behaviour.elapsed_s, behaviour.reason, error_mm, trail)
+
+
+def scenario_runs(world) -> list[tuple[str, str, str]]:
+    """(scenario, start, goal) for every start of every scenario in the world."""
+    return [(s.name, start, s.goal) for s in world.scenarios for start in s.starts]
+
+
+METHOD_LABELS = {"value-iteration": "Value Iteration with NG", "random": "Random Search"}
+
+
+def results_table(results: list[RunResult]) -> str:
+    """Tables 4 and 5 of the thesis: per scenario and start, per method."""
+    lines = []
+    keys = []
+    for r in results:
+        if (r.scenario, r.start) not in keys:
+            keys.append((r.scenario, r.start))
+    header = f"{'':34} {'Success':>8} {'Reached*':>9} {'Avg actions':>12} {'Avg time to goal':>17}"
+    for scenario, start in keys:
+        lines.append(f"{scenario}, start {start}, goal {next(r.goal for r in results if r.scenario == scenario)}")
+        lines.append(header)
+        for method in dict.fromkeys(r.method for r in results):
+            runs = [r for r in results if (r.scenario, r.start, r.method) == (scenario, start, method)]
+            if not runs:
+                continue
+            wins = [r for r in runs if r.success]
+            rate = 100.0 * len(wins) / len(runs)
+            believed = 100.0 * sum(r.reached for r in runs) / len(runs)
+            actions = f"{sum(r.actions for r in wins) / len(wins):.1f}" if wins else "N/A"
+            time_s = f"{sum(r.time_s for r in wins) / len(wins):.0f}s" if wins else "N/A"
+            label = METHOD_LABELS.get(method, method)
+            lines.append(f"  {label:32} {rate:7.0f}% {believed:8.0f}% {actions:>12} {time_s:>17}")
+        lines.append("")
+    lines.append("Success: the brain stopped at the goal and really is within "
+                 f"{AT_GOAL_MM:.0f} mm and {AT_GOAL_DEG:.0f} deg of it (ground truth).")
+    lines.append("Reached*: the brain stopped believing it was at the goal (the thesis's criterion).")
+    return "\n".join(lines)
+
+
+def write_trails(results: list[RunResult], world, folder: Path) -> list[Path]:
+    """One picture per run, like the thesis's figure 15: the map with the true trail."""
+    from sim.mapview import draw_map
+
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for r in results:
+        image = draw_map(world, trails=[r.trail] if r.trail else ())
+        verdict = "reached" if r.success else ("believed" if r.reached else "failed")
+        text = f"{r.scenario} {r.start} -> {r.goal} | {r.method} run {r.run} | {verdict}, {r.actions} actions"
+        cv2.putText(image, text, (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+        path = folder / f"{r.scenario}_{r.start}_{r.method}_run{r.run}.png"
+        cv2.imwrite(str(path), image)
+        paths.append(path)
+    return paths
+
+
+def write_results_json(results: list[RunResult], path: Path, extra: dict | None = None) -> None:
+    rows = []
+    for r in results:
+        row = asdict(r)
+        row.pop("trail")
+        row["success"] = r.success
+        rows.append(row)
+    path.write_text(json.dumps({"runs": rows, **(extra or {})}, indent=2))

@@ -1,0 +1,301 @@
+"""One running robot brain: the clock, Memory, the body, the camera and the Brain loop,
+built from a ``BrainConfig``.
+
+The same session drives the real Pioneer (a serial port, a USB camera, wall-clock
+time) and the built-in simulator (``fakepioneer://`` with the simulated arena and
+camera on a virtual clock); the only branch on which it is happens here, where the
+parts are chosen.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from behaviors.avoid import AvoidObstacles
+from behaviors.base import ActionSet, Behaviour
+from behaviors.explore import Explore
+from behaviors.navigate import NavigateToGoal
+from behaviors.teleop import Teleop
+from body.arcos.commands import e_stop
+from body.arcos.sip import normalize_deg
+from body.client import PioneerClient
+from body.controller import BodyController
+from body.fakerobot import register_fake_robot, unregister_fake_robot
+from brain.config import BrainConfig, ConfigError
+from brain.loop import Brain
+from memory import names
+from memory.clock import Clock, RealClock, VirtualClock
+from memory.dataset import DatasetWriter
+from memory.store import Memory
+from sensors.camera import Camera
+from sensors.integrator import CameraReader, RobotStateWriter
+
+log = logging.getLogger("brain.session")
+
+_STOP_SETTLE_S = 1.0  # [s] after a stop, wait at most this long for the wheels to stand still
+
+
+class BodyActions:
+    """The Brain's ``ActionBody`` over the body controller: one discrete action at a
+    time; a stop mid-action ends it as "stopped" with what odometry achieved."""
+
+    def __init__(self, controller: BodyController, client: PioneerClient, clock: Clock) -> None:
+        """The controller's own obstacle reflex (E_STOP when a forward sonar is too
+        near) ends a move as "obstacle" even between two Brain cycles; the avoid
+        behaviour then enforces the back-off."""
+        self.controller = controller
+        self.client = client
+        self.clock = clock
+        self._start_pose = None
+        self._stopped_at_s: float | None = None
+
+    def start_action(self, distance_mm: float, rotation_deg: float, timeout_s: float) -> None:
+        state = self.client.state
+        self._start_pose = state.pose if state else (0.0, 0.0, 0.0)
+        self._stopped_at_s = None
+        if rotation_deg:
+            self.controller.start_turn(rotation_deg, timeout_s)
+        else:
+            self.controller.start_move(distance_mm, timeout_s, check_obstacle=distance_mm > 0)
+
+    def _achieved(self) -> tuple[float, float]:
+        x0, y0, theta0 = self._start_pose
+        state = self.client.state
+        x, y, theta = state.pose if state else self._start_pose
+        heading = math.radians(theta0)
+        distance = (x - x0) * math.cos(heading) + (y - y0) * math.sin(heading)
+        return distance, normalize_deg(theta - theta0)
+
+    def poll_action(self) -> tuple[str, float, float] | None:
+        if self._stopped_at_s is not None:
+            state = self.client.state
+            if state is not None and state.moving and self.clock.now() - self._stopped_at_s < _STOP_SETTLE_S:
+                return None
+            self._stopped_at_s = None
+            return ("stopped", *self._achieved())
+        result = self.controller.poll()
+        if result is None:
+            return None
+        return result.outcome, result.distance_mm, result.rotation_deg
+
+    def stop(self, emergency: bool = False) -> None:
+        if self.controller.busy:
+            self._stopped_at_s = self.clock.now()
+        if emergency:
+            self.client.send(e_stop())
+        self.controller.stop()
+
+
+@dataclass
+class SimulatedArena:
+    """The built-in world: a sim body the fake Pioneer drives, and its camera."""
+
+    world: object
+    body: object
+    renderer: object
+    robot_name: str
+
+    @classmethod
+    def build(cls, world_name: str, start: str, seed: int, clock: Clock, robot_name: str,
+              width_px: int, height_px: int, record_truth: bool = True) -> "SimulatedArena":
+        from sim.motion import SimBody
+        from sim.render import Renderer
+        from sim.world import load_world
+
+        world = load_world(world_name)
+        if start not in world.places:
+            raise ConfigError(f"sim.start: no place {start!r} in world {world.name!r} (places: {', '.join(world.places)})")
+        body = SimBody(world, start=start, seed=seed, clock=clock, record_truth=record_truth)
+        renderer = Renderer(world, width_px, height_px, seed=seed)
+        register_fake_robot(robot_name, world=body, clock=clock, seed=seed)
+        return cls(world, body, renderer, robot_name)
+
+    def camera(self, clock: Clock, seed: int) -> Camera:
+        from sensors.simcamera import SimulatedCamera
+
+        return SimulatedCamera(self.renderer, self.body, clock, seed=seed)
+
+    def place_robot(self, pose) -> None:
+        """The experimenter's hand: put the robot down at a pose (a new run)."""
+        self.body.place_at(pose)
+
+    def close(self) -> None:
+        unregister_fake_robot(self.robot_name)
+
+
+def open_camera(source: str, clock: Clock, arena: SimulatedArena | None, seed: int) -> Camera:
+    if source == "sim":
+        if arena is None:
+            raise ConfigError("camera.source: sim needs robot.port fakepioneer://... (the simulator)")
+        return arena.camera(clock, seed)
+    if source.startswith("folder:"):
+        from sensors.folder_camera import FolderCamera
+
+        return FolderCamera(source[len("folder:"):], clock)
+    from sensors.opencv_camera import OpenCVCamera
+
+    return OpenCVCamera(int(source) if source.isdigit() else source, clock=clock)
+
+
+class RobotSession:
+    """Owns every part of one running brain; ``close()`` stops the motors first."""
+
+    def __init__(self, config: BrainConfig, clock: Clock | None = None, log_memory: bool = False,
+                 record_truth: bool = True) -> None:
+        """``log_memory``: also save everything Memory holds to the SQLite log of
+        ``daemon.memory_log`` (camera frames at most once a second)."""
+        self.config = config
+        if clock is None:
+            clock = VirtualClock() if config.uses_simulator and not config.sim.realtime else RealClock()
+        self.clock = clock
+        self.memory_log = None
+        if log_memory:
+            from memory.log import MemoryLog
+
+            self.memory_log = MemoryLog(config.daemon.memory_log, clock=clock,
+                                        max_bytes=int(config.daemon.memory_log_max_mb * 2**20),
+                                        min_interval_s={names.CAMERA_FRAME: 1.0})
+        self.memory = Memory(clock, log=self.memory_log, max_entries_by_name={names.CAMERA_FRAME: 8})
+        self.actions = ActionSet.thesis(config.training.step_mm, config.training.turn_deg)
+        self.arena: SimulatedArena | None = None
+        self.client: PioneerClient | None = None
+        self.camera_reader: CameraReader | None = None
+        self.brain: Brain | None = None
+        self.avoid: AvoidObstacles | None = None
+        self.recorder: DatasetWriter | None = None
+        self._record_truth = record_truth
+        self._closers: list[Callable[[], None]] = []
+
+    # -- life cycle --------------------------------------------------------------
+    def open(self) -> "RobotSession":
+        config = self.config
+        with self.clock.participant():
+            if config.uses_simulator:
+                name = config.robot.port[len("fakepioneer://"):].split("?")[0] or "sim"
+                self.arena = SimulatedArena.build(config.sim.world, config.sim.start, config.sim.seed, self.clock,
+                                                  name, config.camera.width_px, config.camera.height_px,
+                                                  self._record_truth)
+                self._closers.append(self.arena.close)
+            self.client = PioneerClient(config.robot.port, self.clock, config.robot.params, config.robot.baud,
+                                        config.robot.sip_timeout_s,
+                                        max_reconnect_attempts=config.robot.reconnect_attempts)
+            self.client.connect()
+            self._closers.append(self.client.close)
+            writer = RobotStateWriter(self.memory)
+            self._closers.append(self.client.add_state_listener(writer))
+            controller = BodyController(self.client, self.clock, obstacle=config.training.obstacle_range_mm,
+                                        move_timeout_s=config.training.action_timeout_s,
+                                        turn_timeout_s=config.training.action_timeout_s)
+            camera = open_camera(config.camera.source, self.clock, self.arena, config.sim.seed)
+            self.camera_reader = CameraReader(camera, self.memory, self.clock, config.camera.fps,
+                                              config.camera.stale_after_s).start()
+            self._closers.append(self.camera_reader.stop)
+            self.avoid = AvoidObstacles(self.memory, config.training.obstacle_range_mm,
+                                        config.training.obstacle_backoff_mm, config.training.action_timeout_s)
+            self.brain = Brain(self.clock, self.memory, BodyActions(controller, self.client, self.clock),
+                               safety=[self.avoid], period_s=config.daemon.cycle_period_s,
+                               settle_s=min(0.3, 0.5 / config.camera.fps))
+            self.memory.wait_newer(names.ROBOT_POSE, None, 5.0)
+        return self
+
+    def close(self) -> None:
+        """Motors stopped, dataset flushed, camera released, port closed, Memory's log
+        flushed: in that order."""
+        with self.clock.participant():
+            if self.brain is not None:
+                self.brain.halt()
+            if self.recorder is not None:
+                self.recorder.close()
+                self.recorder = None
+            while self._closers:
+                closer = self._closers.pop()
+                try:
+                    closer()
+                except Exception as exc:  # keep closing the rest
+                    log.warning("while closing: %s", exc)
+        if self.memory_log is not None:
+            self.memory_log.close()
+
+    def __enter__(self) -> "RobotSession":
+        return self.open()
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- modes -------------------------------------------------------------------
+    def _open_recorder(self, dataset: str | Path | None) -> DatasetWriter:
+        if self.recorder is not None:
+            self.recorder.close()
+        self.recorder = DatasetWriter(dataset or self.config.training.dataset)
+        self.memory.put(names.DATASET_SIZE, len(self.recorder))
+        return self.recorder
+
+    def start_training(self, steps: int, dataset: str | Path | None = None, seed: int | None = None) -> Explore:
+        training = self.config.training
+        explore = Explore(self.actions, steps, training.seed if seed is None else seed, training.action_timeout_s)
+        self.brain.set_mode("training", [explore], recorder=self._open_recorder(dataset))
+        return explore
+
+    def start_teleop(self, record: bool, dataset: str | Path | None = None) -> Teleop:
+        teleop = Teleop(self.actions, self.config.training.action_timeout_s)
+        self.brain.set_mode("teleop", [teleop], recorder=self._open_recorder(dataset) if record else None)
+        return teleop
+
+    def set_recording(self, record: bool, dataset: str | Path | None = None) -> None:
+        self.brain.recorder = self._open_recorder(dataset) if record else None
+
+    def start_navigation(self, navigator) -> NavigateToGoal:
+        """Testing mode towards the goal already set on ``navigator``."""
+        nav = self.config.navigation
+        behaviour = NavigateToGoal(self.memory, self.clock, navigator, self.actions, nav.max_actions,
+                                   nav.max_time_s, self.config.training.action_timeout_s,
+                                   self.config.camera.stale_after_s)
+        self.brain.set_mode("testing", [behaviour])
+        return behaviour
+
+    def stop_mode(self) -> None:
+        self.brain.set_mode("idle", [])
+
+    def run_mode(self, on_cycle: Callable[[], None] | None = None, max_cycles: int | None = None) -> list[Behaviour]:
+        """Run the Brain until the current mode's behaviours finished."""
+        with self.clock.participant():
+            self.brain.run(until=self.brain.mode_finished, on_cycle=on_cycle, max_cycles=max_cycles)
+        return self.brain.mode_behaviours
+
+    def take_picture(self):
+        """A picture newer than now (for "take a picture of the goal now")."""
+        with self.clock.participant():
+            entry = self.memory.wait_newer(names.CAMERA_FRAME, self.clock.now(), 5.0)
+        if entry is None:
+            from sensors.camera import CameraError
+
+            raise CameraError(f"camera {self.config.camera.source}: no picture within 5 s")
+        return entry.value
+
+    def status(self) -> dict:
+        def latest(name):
+            entry = self.memory.latest(name)
+            return None if entry is None else entry.value
+
+        last = latest(names.BODY_RESULT)
+        mode = self.brain.mode if self.brain else "closed"
+        behaviours = self.brain.mode_behaviours if self.brain else []
+        return {
+            "mode": mode,
+            "behaviours": {b.name: {"status": b.status.value, "reason": b.reason} for b in behaviours},
+            "pose": latest(names.ROBOT_POSE),
+            "sonar": latest(names.ROBOT_SONAR),
+            "robot": latest(names.ROBOT_STATUS),
+            "camera": latest(names.CAMERA_STATUS),
+            "last_action": last.request.action if last else None,
+            "last_outcome": last.outcome if last else None,
+            "dataset_size": latest(names.DATASET_SIZE),
+            "recording": bool(self.brain and self.brain.recorder),
+            "avoid": self.avoid.state if self.avoid else None,
+            "link": self.client.link.reason if self.client else "closed",
+            "time_s": self.clock.now(),
+        }
