@@ -332,6 +332,11 @@ class MemoryLogArchive:
         for attempt in range(_READ_ATTEMPTS):
             snapshot = self._snapshot()
             if not snapshot:
+                if attempt + 1 < _READ_ATTEMPTS:
+                    # a rotation renames the files one by one: between two renames
+                    # a listing can catch none
+                    time.sleep(0.01 * (attempt + 1))
+                    continue
                 raise MemoryStoreError(
                     f"{self.path}: no memory log here; give the log a brain wrote with --log PATH"
                 )
