@@ -72,6 +72,8 @@ class NavigationConfig:
     discount: float = 0.9
     max_actions: int = 100  # give up after this many actions
     max_time_s: float = 500.0  # or after this long (the thesis: 500 s)
+    action_selection: str = "belief"  # "belief" (QMDP over the Bayes filter) or "most-probable" (the thesis)
+    repeat_unchanged: bool = False  # plan a move that kept the view as "not done yet" (see Navigator)
 
 
 @dataclass(frozen=True)
@@ -96,6 +98,12 @@ class BrainConfig:
     def uses_simulator(self) -> bool:
         return self.robot.port.startswith("fakepioneer://")
 
+    def navigator_options(self) -> dict:
+        """Keyword arguments for ``Navigator`` from the navigation section."""
+        nav = self.navigation
+        return {"epsilon": nav.epsilon, "planner": nav.planner, "discount": nav.discount,
+                "action_selection": nav.action_selection, "repeat_unchanged": nav.repeat_unchanged}
+
     def with_overrides(self, **sections: dict[str, Any]) -> "BrainConfig":
         """A copy with some keys changed, e.g. ``with_overrides(training={"step_mm": 1000})``."""
         changed = {}
@@ -113,6 +121,7 @@ _POSITIVE = {
 _CHOICES = {
     "method": ("neural-gas", "kmeans"),
     "planner": ("value-iteration", "prioritized-sweeping", "policy-iteration", "random"),
+    "action_selection": ("belief", "most-probable"),
 }
 
 

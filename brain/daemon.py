@@ -85,8 +85,10 @@ class BrainDaemon:
 
             goal = load_picture(request["goal"])
             model = request.get("model") or self.config.navigation.model
-            navigator = Navigator.load(model, epsilon=self.config.navigation.epsilon,
-                                       planner=request.get("planner") or self.config.navigation.planner)
+            options = self.config.navigator_options()
+            if request.get("planner"):
+                options["planner"] = request["planner"]
+            navigator = Navigator.load(model, **options)
             navigator.set_goal_picture(goal)
             session.start_navigation(navigator)
             return {"mode": "testing", "goal": request["goal"], "model": str(model)}

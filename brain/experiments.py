@@ -96,7 +96,7 @@ def train(session: RobotSession, steps: int, dataset: Path, progress: Callable[[
 
 
 def navigate_once(session: RobotSession, navigator_factory, scenario: str, start: str, goal: str,
-                  method: str, run: int) -> RunResult:
+                  method: str, run: int, goal_tolerance: float = 0.0) -> RunResult:
     """One run: the robot is put at ``start``, shown a picture taken at ``goal``, and
     navigates with a fresh navigator from ``navigator_factory()``."""
     arena = session.arena
@@ -109,7 +109,7 @@ def navigate_once(session: RobotSession, navigator_factory, scenario: str, start
     arena.place_robot(start_pose)
     session.take_picture()  # the next picture the brain sees is from the start
     navigator = navigator_factory()
-    navigator.set_goal_picture(goal_picture)
+    navigator.set_goal_picture(goal_picture, goal_tolerance)
     truth = arena.body.truth_log
     first = len(truth) if truth is not None else 0
     behaviour = session.start_navigation(navigator)
@@ -156,6 +156,23 @@ def results_table(results: list[RunResult]) -> str:
                  f"{AT_GOAL_MM:.0f} mm and {AT_GOAL_DEG:.0f} deg of it (ground truth).")
     lines.append("Reached*: the brain stopped believing it was at the goal (the thesis's criterion).")
     return "\n".join(lines)
+
+
+def method_totals(results: list[RunResult]) -> dict:
+    """Per method over all scenarios: success and reached rates, mean actions and
+    time of the successful runs."""
+    totals = {}
+    for method in dict.fromkeys(r.method for r in results):
+        runs = [r for r in results if r.method == method]
+        wins = [r for r in runs if r.success]
+        totals[method] = {
+            "runs": len(runs),
+            "success_rate": len(wins) / len(runs),
+            "reached_rate": sum(r.reached for r in runs) / len(runs),
+            "mean_actions": sum(r.actions for r in wins) / len(wins) if wins else None,
+            "mean_time_s": sum(r.time_s for r in wins) / len(wins) if wins else None,
+        }
+    return totals
 
 
 def write_trails(results: list[RunResult], world, folder: Path) -> list[Path]:

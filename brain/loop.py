@@ -57,6 +57,7 @@ class Brain:
         safety: Sequence[Behaviour] = (),
         period_s: float = 0.1,
         settle_s: float = 0.0,
+        camera_stale_s: float = 3.0,
     ) -> None:
         self.clock = clock
         self.memory = memory
@@ -64,6 +65,7 @@ class Brain:
         self.safety = list(safety)
         self.period_s = period_s
         self.settle_s = settle_s  # wait this long after an action before the next picture counts
+        self.camera_stale_s = camera_stale_s  # no picture for this long: recording modes stop
         self.mode = "idle"
         self.mode_behaviours: list[Behaviour] = []
         self.recorder: DatasetWriter | None = None
@@ -134,6 +136,12 @@ class Brain:
         if self.recorder is not None:
             frame = self.memory.latest(names.CAMERA_FRAME)
             if frame is None or frame.timestamp <= self.last_action_end_s + self.settle_s:
+                waited = self.clock.now() - max(self.last_action_end_s, frame.timestamp if frame else -1e9)
+                if waited > self.camera_stale_s:
+                    reason = f"stopped: no picture from the camera for {waited:.0f} s"
+                    log.warning("%s", reason)
+                    for behaviour in self.mode_behaviours:
+                        behaviour.stop(reason)
                 return  # wait for the picture before the action
             pose = self.memory.latest(names.ROBOT_POSE)
             pending = self.recorder.begin(frame.value, frame.timestamp, pose.value if pose else (0.0, 0.0, 0.0))

@@ -44,6 +44,8 @@ navigation:
   discount: 0.9
   max_actions: 100             # give up after this many actions...
   max_time_s: 500              # ...or this long (the thesis: 500 s)
+  action_selection: belief     # belief: weigh every state's plan by the Bayes filter (QMDP); most-probable: the thesis
+  repeat_unchanged: false      # plan a move that kept the same view as "not done yet" (the policy repeats it)
 
 daemon:
   socket: robot-brain-data/brain.sock   # control socket for brain status/train/navigate/stop (owner and group only)

@@ -198,7 +198,8 @@ class RobotSession:
                                         config.training.obstacle_backoff_mm, config.training.action_timeout_s)
             self.brain = Brain(self.clock, self.memory, BodyActions(controller, self.client, self.clock),
                                safety=[self.avoid], period_s=config.daemon.cycle_period_s,
-                               settle_s=min(0.3, 0.5 / config.camera.fps))
+                               settle_s=min(0.3, 0.5 / config.camera.fps),
+                               camera_stale_s=config.camera.stale_after_s)
             self.memory.wait_newer(names.ROBOT_POSE, None, 5.0)
         return self
 

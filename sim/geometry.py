@@ -18,6 +18,17 @@ def _cross(ax, ay, bx, by):
     return ax * by - ay * bx
 
 
+def _line_parameters(origins: np.ndarray, dx: np.ndarray, dy: np.ndarray, seg: np.ndarray):
+    """Where lines ``origin + t (dx, dy)`` (one per row) meet the segments
+    ``seg[j]`` at ``start + u (end - start)``: (t, u, parallel) as (N, M) arrays."""
+    ex, ey = (seg[:, 2] - seg[:, 0])[None, :], (seg[:, 3] - seg[:, 1])[None, :]
+    wx, wy = seg[:, 0][None, :] - origins[:, 0:1], seg[:, 1][None, :] - origins[:, 1:2]
+    denom = _cross(dx, dy, ex, ey)
+    parallel = np.abs(denom) < _EPS
+    safe = np.where(parallel, 1.0, denom)
+    return _cross(wx, wy, ex, ey) / safe, _cross(wx, wy, dx, dy) / safe, parallel
+
+
 def as_segments(rows: Iterable[Sequence[float]] | np.ndarray) -> np.ndarray:
     """Any iterable of (x0, y0, x1, y1) as an (S, 4) float array (S may be 0)."""
     segments = np.asarray(list(rows) if not isinstance(rows, np.ndarray) else rows, dtype=float)
@@ -57,14 +68,7 @@ def ray_distances(origins: np.ndarray, angles_rad: np.ndarray, segments: np.ndar
     result = np.full(len(a), float(max_range_mm))
     if len(seg) == 0 or len(a) == 0:
         return result
-    dx, dy = np.cos(a)[:, None], np.sin(a)[:, None]
-    ex, ey = (seg[:, 2] - seg[:, 0])[None, :], (seg[:, 3] - seg[:, 1])[None, :]
-    wx, wy = seg[:, 0][None, :] - o[:, 0:1], seg[:, 1][None, :] - o[:, 1:2]
-    denom = _cross(dx, dy, ex, ey)
-    parallel = np.abs(denom) < _EPS
-    safe = np.where(parallel, 1.0, denom)
-    t = _cross(wx, wy, ex, ey) / safe
-    u = _cross(wx, wy, dx, dy) / safe
+    t, u, parallel = _line_parameters(o, np.cos(a)[:, None], np.sin(a)[:, None], seg)
     hit = ~parallel & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
     t = np.where(hit, t, np.inf)
     nearest = t.min(axis=1)
@@ -87,14 +91,7 @@ def segments_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a, b = as_segments(a), as_segments(b)
     if len(a) == 0 or len(b) == 0:
         return np.zeros((len(a), len(b)), dtype=bool)
-    dx, dy = (a[:, 2] - a[:, 0])[:, None], (a[:, 3] - a[:, 1])[:, None]
-    ex, ey = (b[:, 2] - b[:, 0])[None, :], (b[:, 3] - b[:, 1])[None, :]
-    wx, wy = b[:, 0][None, :] - a[:, 0:1], b[:, 1][None, :] - a[:, 1:2]
-    denom = _cross(dx, dy, ex, ey)
-    parallel = np.abs(denom) < _EPS
-    safe = np.where(parallel, 1.0, denom)
-    t = _cross(wx, wy, ex, ey) / safe
-    u = _cross(wx, wy, dx, dy) / safe
+    t, u, parallel = _line_parameters(a[:, :2], (a[:, 2] - a[:, 0])[:, None], (a[:, 3] - a[:, 1])[:, None], b)
     return ~parallel & (t >= 0.0) & (t <= 1.0) & (u >= 0.0) & (u <= 1.0)
 
 

@@ -186,3 +186,18 @@ def test_teleop_stop_interrupts_a_move():
     assert brain.results[0].request.action == "move" and brain.results[0].outcome == "preempted"
     assert 0 < brain.results[0].distance_mm < 500
     assert memory.latest(names.BODY_MOTION).value is None
+
+
+def test_training_stops_when_the_camera_goes_quiet(tmp_path):
+    clock = VirtualClock()
+    memory = Memory(clock)
+    with clock.participant():
+        brain, body, _ = make_brain(clock, memory)
+        brain.camera_stale_s = 3.0
+        memory.put(names.CAMERA_FRAME, np.zeros((8, 8, 3), np.uint8))  # one picture, then nothing
+        explore = Explore(ActionSet.thesis(), steps=20, seed=3, timeout_s=10.0)
+        with DatasetWriter(tmp_path) as writer:
+            brain.set_mode("training", [explore], recorder=writer)
+            brain.run(until=brain.mode_finished, max_cycles=2_000)
+    assert explore.status is Status.FAILURE and "no picture from the camera" in explore.reason
+    assert len(brain.results) == 1 and body.action is None  # the robot stands still

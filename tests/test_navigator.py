@@ -238,3 +238,36 @@ def test_misuse_is_a_learning_error():
         navigator.next_action()
     with pytest.raises(LearningError, match="goal states"):
         navigator.set_goal_state(99)
+
+
+def two_state_model():
+    quantizer = StateQuantizer(np.array([[0.0, 0.0], [10.0, 0.0]], np.float32), radii=np.array([1.0, 1.0]))
+    counts = TransitionCounts(2, ["stay", "go"])
+    for _ in range(5):
+        counts.add(0, "stay", 0)
+        counts.add(0, "go", 1)
+        counts.add(1, "go", 0)
+        counts.add(1, "stay", 1)
+    return Model(settings=PhogSettings(), quantizer=quantizer, counts=counts)
+
+
+def test_the_goal_state_alone_is_not_the_goal_when_the_picture_is_far_from_it():
+    navigator = Navigator(two_state_model(), epsilon=0.0, rng=np.random.default_rng(0), goal_match=2.0)
+    navigator.set_goal_features(np.array([0.9, 0.0], np.float32))
+    navigator.observe_features(np.array([-1.5, 0.0], np.float32))  # the goal's state, 2.4 radii off
+    assert navigator.localization.state == 0 and not navigator.at_goal
+    # searching inside the goal state prefers the action that keeps it there
+    assert navigator.next_action().name == "stay"
+    navigator.report("stay")
+    navigator.observe_features(np.array([0.5, 0.0], np.float32))
+    assert navigator.at_goal
+
+
+def test_belief_weighted_action_selection_stays_within_known_actions():
+    navigator = Navigator(two_state_model(), epsilon=0.0, rng=np.random.default_rng(0))
+    navigator.set_goal_state(0)
+    navigator.observe_features(np.array([10.0, 0.0], np.float32))
+    choice = navigator.next_action()
+    assert choice.name == "go" and choice.state == 1
+    with pytest.raises(LearningError, match="action_selection"):
+        Navigator(two_state_model(), action_selection="vote")

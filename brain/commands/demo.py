@@ -20,9 +20,14 @@ def _progress(label: str, length: int):
 
 
 def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, methods: list[str],
-                   test_world: str | None, clusters: str, method: str, pca: int, seed: int) -> dict:
+                   test_world: str | None, clusters: str, method: str, pca: int, seed: int,
+                   dataset: Path | None = None, goal_tolerance: float = 0.0) -> dict:
+    """Train (unless ``dataset`` is given: reuse it), process, navigate every
+    scenario ``runs`` times per planner in ``methods``; print the tables."""
     from brain.experiments import (
         navigate_once,
+        METHOD_LABELS,
+        method_totals,
         results_table,
         scenario_runs,
         write_results_json,
@@ -35,19 +40,20 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     from memory.dataset import read_datasets
 
     out.mkdir(parents=True, exist_ok=True)
-    dataset = out / "dataset"
     model_folder = out / "model"
     timings = {}
 
     began = time.perf_counter()
-    with RobotSession(config) as session:
-        from brain.experiments import train
+    if dataset is None:
+        dataset = out / "dataset"
+        with RobotSession(config) as session:
+            from brain.experiments import train
 
-        with _progress("training (random wander)", steps) as bar:
-            train(session, steps, dataset, bar.update)
-        timings["train_s"] = time.perf_counter() - began
-        click.echo(f"trained: {steps} actions in {session.clock.now():.0f} s of robot time "
-                   f"({timings['train_s']:.0f} s real)", err=True)
+            with _progress("training (random wander)", steps) as bar:
+                train(session, steps, dataset, bar.update)
+            timings["train_s"] = time.perf_counter() - began
+            click.echo(f"trained: {steps} actions in {session.clock.now():.0f} s of robot time "
+                       f"({timings['train_s']:.0f} s real)", err=True)
 
     began = time.perf_counter()
     datasets = read_datasets([dataset], on_bad="skip", report=lambda m: click.echo(m, err=True))
@@ -78,10 +84,11 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         with _progress("navigating (scenarios x methods x runs)", len(plan)) as bar:
             for index, (scenario, start, goal, nav_method, run) in enumerate(plan):
                 def factory(planner=nav_method, run_seed=seed * 1000 + index):
-                    return Navigator.load(model_folder, epsilon=config.navigation.epsilon, planner=planner,
-                                          rng=np.random.default_rng(run_seed))
+                    options = {**config.navigator_options(), "planner": planner}
+                    return Navigator.load(model_folder, rng=np.random.default_rng(run_seed), **options)
 
-                results.append(navigate_once(session, factory, scenario, start, goal, nav_method, run))
+                results.append(navigate_once(session, factory, scenario, start, goal, nav_method, run,
+                                             goal_tolerance))
                 bar.update(1)
         world = session.arena.world
     timings["navigate_s"] = time.perf_counter() - began
@@ -94,10 +101,19 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         "clusters_setting": clusters,
         "method": method,
         "test_world": test_world or config.sim.world,
+        "dataset": str(dataset),
+        "epsilon": config.navigation.epsilon,
+        "action_selection": config.navigation.action_selection,
+        "repeat_unchanged": config.navigation.repeat_unchanged,
+        "goal_tolerance": goal_tolerance,
         "timings_s": timings,
+        "totals": method_totals(results),
     }
     write_results_json(results, out / "results.json", summary)
     click.echo(table)
+    for name, total in summary["totals"].items():
+        click.echo(f"all scenarios, {METHOD_LABELS.get(name, name)}: {100 * total['success_rate']:.0f}% success, "
+                   f"{100 * total['reached_rate']:.0f}% reached* ({total['runs']} runs)")
     click.echo(f"trails: {len(trails)} pictures in {out / 'trails'}; results: {out / 'results.json'}")
     return summary
 
@@ -146,14 +162,25 @@ def benchmark():
               type=click.Choice(["value-iteration", "prioritized-sweeping", "policy-iteration", "random"]))
 @click.option("--world", default=None, help="Training world (default: the config's).")
 @click.option("--test-world", default=None, help="World variant for navigation: 'another day', e.g. default-changed.")
+@click.option("--dataset", type=click.Path(file_okay=False, exists=True), default=None,
+              help="Reuse a recorded dataset instead of training (--steps is then ignored).")
+@click.option("--action-selection", type=click.Choice(["belief", "most-probable"]), default="belief",
+              show_default=True, help="QMDP over the belief, or the most probable state's plan (the thesis).")
+@click.option("--repeat-unchanged/--no-repeat-unchanged", default=False, show_default=True,
+              help="Plan a move that kept the same view as not done yet.")
+@click.option("--goal-tolerance", type=click.FloatRange(min=0), default=0.0, show_default=True,
+              help="Also accept states this fraction farther from the goal picture than its own state.")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None,
               help="Also write the summary here (results.json is always written in --out).")
-def navigation(config_path, out, steps, runs, seed, method, clusters, pca, epsilon, planners, world, test_world, json_path):
+def navigation(config_path, out, steps, runs, seed, method, clusters, pca, epsilon, planners, world, test_world,
+               dataset, action_selection, repeat_unchanged, goal_tolerance, json_path):
     """The navigation experiment with every knob exposed; results also as JSON."""
     config = load_config(config_path)
     sim = {"seed": seed, **({"world": world} if world else {})}
-    config = config.with_overrides(sim=sim, navigation={"epsilon": epsilon},
+    config = config.with_overrides(sim=sim, navigation={"epsilon": epsilon, "action_selection": action_selection,
+                                                        "repeat_unchanged": repeat_unchanged},
                                    processing={"method": method, "clusters": clusters, "pca": pca})
-    summary = run_experiment(config, Path(out), steps, runs, list(planners), test_world, clusters, method, pca, seed)
+    summary = run_experiment(config, Path(out), steps, runs, list(planners), test_world, clusters, method, pca, seed,
+                             Path(dataset) if dataset else None, goal_tolerance)
     if json_path:
         Path(json_path).write_text(json.dumps(summary, indent=2))

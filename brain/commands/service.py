@@ -146,8 +146,10 @@ def navigate(config_path, socket_path, standalone, goal, goal_now, model, planne
     from brain.session import RobotSession
     from memory.dataset import load_picture
 
-    navigator = Navigator.load(model or config.navigation.model, epsilon=config.navigation.epsilon,
-                               planner=planner or config.navigation.planner)
+    options = config.navigator_options()
+    if planner:
+        options["planner"] = planner
+    navigator = Navigator.load(model or config.navigation.model, **options)
     with RobotSession(config) as session:
         navigator.set_goal_picture(session.take_picture() if goal_now else load_picture(goal))
         behaviour = session.start_navigation(navigator)

@@ -50,6 +50,13 @@ from brain.learning.value_iteration import PlanResult, value_iteration
 # How a goal is first planned; learned steps are then always folded in by
 # prioritized sweeping. "random" is the thesis's baseline: random actions.
 PLANNERS = ("value-iteration", "policy-iteration", "prioritized-sweeping", "random")
+
+# How the action is read off the plan: "most-probable" takes the Q-values of the most
+# probable state (the thesis); "belief" weighs every state's Q-values by how probable
+# the state is (QMDP, Littman, Cassandra & Kaelbling 1995): under look-alike scenes it
+# prefers actions that are good wherever the robot may be.
+ACTION_SELECTIONS = ("belief", "most-probable")
+_BELIEF_MASS = 0.99  # QMDP over the most probable states holding this much belief
 _UNKNOWN_ACTION = -1  # reported action the model has no column for
 
 
@@ -131,7 +138,19 @@ class Navigator:
                  rng: np.random.Generator | None = None, goal_value: float = 100.0,
                  discount: float = 0.9, threshold: float = 1e-3, min_priority: float = 1e-2,
                  max_updates: int = 1000, learn: bool = True,
-                 observation_scale: float | None = None, belief_floor: float = 0.02) -> None:
+                 observation_scale: float | None = None, belief_floor: float = 0.02,
+                 action_selection: str = "belief", goal_match: float | None = 2.0,
+                 repeat_unchanged: bool = False) -> None:
+        if action_selection not in ACTION_SELECTIONS:
+            raise LearningError(f"action_selection must be one of {', '.join(ACTION_SELECTIONS)}, "
+                                f"not {action_selection!r}")
+        self.action_selection = action_selection
+        self.repeat_unchanged = repeat_unchanged
+        if goal_match is not None and not goal_match > 0:
+            raise LearningError(f"goal_match must be positive (or None), got {goal_match}")
+        self.goal_match = goal_match
+        self._goal_features: np.ndarray | None = None
+        self._last_features: np.ndarray | None = None
         if not 0.0 <= epsilon <= 1.0:
             raise LearningError(f"epsilon must lie in [0, 1], got {epsilon}")
         if planner not in PLANNERS:
@@ -185,7 +204,9 @@ class Navigator:
             raise LearningError(f"goal tolerance must be >= 0, got {tolerance}")
         distances = self.model.quantizer.localize(np.asarray(features)).distances.astype(float)
         goals = np.flatnonzero(distances <= distances.min() * (1.0 + tolerance))
-        return self.set_goal_states(goals.tolist())
+        chosen = self.set_goal_states(goals.tolist())
+        self._goal_features = self.model.quantizer.embed(features)
+        return chosen
 
     def set_goal_state(self, state: int) -> list[int]:
         return self.set_goal_states([state])
@@ -197,7 +218,8 @@ class Navigator:
             raise LearningError(f"goal states must be among 0..{self.model.n_states - 1}, "
                                 f"got {np.asarray(list(states)).tolist()}")
         self._goals = goals
-        T = self._transitions()
+        self._goal_features = None  # a goal given as states has no picture to match
+        T = self._planning_transitions()
         rewards = self.model.counts.rewards()
         n_actions = self.model.counts.n_actions
         initial_values = None
@@ -247,7 +269,8 @@ class Navigator:
 
     def observe_features(self, features: np.ndarray) -> Localization:
         """Localize on a feature vector: nearest centres, then the Bayes filter."""
-        seen = self.model.quantizer.localize(np.asarray(features))
+        self._last_features = np.asarray(features, dtype=np.float32)
+        seen = self.model.quantizer.localize(self._last_features)
         if self._reported == _UNKNOWN_ACTION:
             self.belief.reset()
         elif self._reported is not None:
@@ -269,9 +292,20 @@ class Navigator:
 
     @property
     def at_goal(self) -> bool:
-        """True once the most probable state is a goal state."""
-        return (self._localization is not None and self._goals is not None
-                and self._localization.state in set(self._goals.tolist()))
+        """True once the most probable state is a goal state and, when the goal came
+        as a picture, the current picture is itself close to it: within
+        ``goal_match`` training radii of the goal state. A state is a whole stretch
+        of look-alike views (the same wall seen from one or two steps farther), so
+        the state alone stops the robot short of the goal (thesis 5.4)."""
+        if self._localization is None or self._goals is None:
+            return False
+        if self._localization.state not in set(self._goals.tolist()):
+            return False
+        if self._goal_features is None or self.goal_match is None or self.model.quantizer.radii is None:
+            return True
+        here = self.model.quantizer.embed(self._last_features)
+        radius = float(max(self.model.quantizer.radii[g] for g in self._goals))
+        return float(np.linalg.norm(here - self._goal_features)) <= self.goal_match * radius
 
     # ------------------------------------------------------------------ acting
     def next_action(self) -> ActionChoice:
@@ -282,6 +316,10 @@ class Navigator:
         sweeper = self._require_sweeper()
         state = self._localization.state
         q_row = np.where(self._selectable[state], sweeper.q_row(state), -np.inf)
+        if self._goals is not None and state in set(self._goals.tolist()):
+            q_row = self._search_goal_state_q_row(sweeper, state)
+        elif self.action_selection == "belief":
+            q_row = self._belief_q_row(sweeper, q_row)
         if self.planner != "random" and np.isfinite(q_row).any():
             pick = choose_action(q_row, self.epsilon, self.rng)
             index, greedy = pick.index, pick.greedy
@@ -310,6 +348,45 @@ class Navigator:
         self._reported = None
 
     # ------------------------------------------------------------------ internals
+    def _search_goal_state_q_row(self, sweeper: PrioritizedSweeper, state: int) -> np.ndarray:
+        """In the goal's state but not yet at the goal picture: the plan holds the
+        goal state absorbing, so its own Q-values say nothing. Score each action by
+        where it leads instead (R + discount * E[V(next)]): actions that stay among
+        the goal's look-alike views, or come straight back to them, win."""
+        n = self.model.n_states
+        T = self._planning_transitions()
+        values = sweeper.values
+        rewards = self.model.counts.rewards()
+        row = np.full(self.model.counts.n_actions, -np.inf)
+        for action in np.flatnonzero(self._selectable[state]):
+            successors = T[action * n + state]
+            if successors.nnz:
+                expected = float(successors.data @ values[successors.indices])
+                row[action] = float(rewards[state, action]) + self.discount * expected
+        return row
+
+    def _belief_q_row(self, sweeper: PrioritizedSweeper, most_probable_row: np.ndarray) -> np.ndarray:
+        """Belief-weighted Q-values over the actions known in the most probable
+        state; in a state where an action was never tried it counts at that state's
+        worst known value."""
+        probabilities = self.belief.probabilities
+        order = np.argsort(probabilities)[::-1]
+        cumulative = np.cumsum(probabilities[order])
+        top = order[: int(np.searchsorted(cumulative, _BELIEF_MASS)) + 1]
+        known = np.isfinite(most_probable_row)
+        total = np.zeros(len(most_probable_row))
+        weight = 0.0
+        for s in top:
+            row = np.where(self._selectable[s], sweeper.q_row(int(s)), -np.inf)
+            finite = np.isfinite(row)
+            if not finite.any():
+                continue
+            total += probabilities[s] * np.where(finite, row, row[finite].min())
+            weight += probabilities[s]
+        if weight == 0.0:
+            return most_probable_row
+        return np.where(known, total / weight, -np.inf)
+
     def _require_sweeper(self) -> PrioritizedSweeper:
         if self._sweeper is None:
             raise LearningError("set a goal (picture or state) before navigating")
@@ -320,12 +397,37 @@ class Navigator:
             self._T = self.model.counts.stacked_probabilities()
         return self._T
 
+    def _planning_transitions(self) -> sp.csr_matrix:
+        """The model the plan is made on. With ``repeat_unchanged``, an action that
+        left the state unchanged counts as not done yet: a 500 mm move towards a
+        far wall often keeps the same view (the same state), and the policy, still
+        in that state, repeats the move. So the plan is made on where the action
+        leads once the state does change (self-loops dropped, the row
+        renormalised); a pair that never left its state keeps its self-loop."""
+        T = self._transitions()
+        if not self.repeat_unchanged:
+            return T
+        n = self.model.n_states
+        coo = T.tocoo()
+        stay = coo.col == (coo.row % n)
+        moved_mass = np.bincount(coo.row[~stay], weights=coo.data[~stay], minlength=T.shape[0])
+        keep = ~stay | (moved_mass[coo.row] == 0)
+        data = coo.data[keep]
+        rows = coo.row[keep]
+        scale = np.where(moved_mass[rows] > 0, moved_mass[rows], 1.0)
+        planned = sp.csr_matrix((data / scale, (rows, coo.col[keep])), shape=T.shape)
+        planned.sort_indices()
+        return planned
+
     def _learn_step(self, state: int, action: int, next_state: int) -> None:
         counts = self.model.counts
         counts.add(state, action, next_state)
         self._T = None
         if self._sweeper is not None:
             next_states, probabilities = counts.next_state_probabilities(state, action)
+            if self.repeat_unchanged and np.any(next_states != state):
+                moved = next_states != state
+                next_states, probabilities = next_states[moved], probabilities[moved] / probabilities[moved].sum()
             self._sweeper.update_transition(state, action, next_states, probabilities,
                                             reward=counts.mean_reward(state, action))
 

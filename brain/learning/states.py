@@ -102,6 +102,10 @@ class StateQuantizer:
         array = as_feature_matrix(array)
         return array if self.projection is None else self.projection.project(array)
 
+    def embed(self, x: np.ndarray) -> np.ndarray:
+        """One feature vector in the space the centres live in (after PCA, if any)."""
+        return self._space(np.asarray(x).reshape(1, -1))[0]
+
     def assign(self, X: np.ndarray) -> np.ndarray:
         """(N,) int64 state of each row of ``X``."""
         labels, _ = nearest_centres(self._space(X), self.centres)
