@@ -1,0 +1,54 @@
+"""Train, process and navigate on the simulator, through every layer: behaviours,
+the Brain loop, the body controller, ARCOS bytes, the fake Pioneer in the simulated
+arena, the simulated camera, PHOG, clustering, the transition model, the planner."""
+
+import math
+
+import pytest
+
+from behaviors.base import Status
+from brain.config import BrainConfig
+from brain.experiments import pose_error, train
+from brain.learning.model_store import save_model
+from brain.learning.navigator import Navigator
+from brain.processing import ProcessOptions, build_model
+from brain.session import RobotSession
+from memory.dataset import read_dataset
+
+import numpy as np
+
+
+@pytest.mark.timeout(600)
+def test_train_process_and_reach_a_goal(tmp_path):
+    config = BrainConfig().with_overrides(
+        robot={"port": "fakepioneer://e2e"},
+        sim={"seed": 3, "start": "sw-corner-north"},
+        navigation={"max_actions": 60, "max_time_s": 400.0},
+    )
+    with RobotSession(config) as session:
+        recorded = train(session, 300, tmp_path / "dataset")
+        assert recorded == 300
+        dataset = read_dataset(tmp_path / "dataset")
+        enforced = [r for r in dataset.records if r.action == "obstacle"]
+        assert len(dataset.records) == 300 + len(enforced)  # back-offs are recorded too
+        assert {r.action for r in dataset.records} >= {"move", "left", "right"}
+
+        model = build_model([dataset], ProcessOptions(method="kmeans", clusters=64, seed=0,
+                                                       cache_dir=tmp_path / "cache", workers=1))
+        save_model(tmp_path / "model", model)
+
+        # the goal: the view after a right turn from where the robot is put down
+        start = (500.0, 1000.0, 90.0)
+        goal = (500.0, 1000.0, 0.0)
+        session.arena.place_robot(goal)
+        goal_picture = session.take_picture()
+        session.arena.place_robot(start)
+        session.take_picture()
+        navigator = Navigator.load(tmp_path / "model", epsilon=0.1, rng=np.random.default_rng(0))
+        navigator.set_goal_picture(goal_picture)
+        behaviour = session.start_navigation(navigator)
+        session.run_mode()
+        distance_mm, heading_deg = pose_error(session.arena.body.true_pose, goal)
+    assert behaviour.status is Status.SUCCESS, behaviour.reason
+    assert behaviour.actions_taken >= 1
+    assert distance_mm < 600.0 and heading_deg < 45.0, (distance_mm, heading_deg)
