@@ -182,13 +182,14 @@ def stop(config_path, socket_path, standalone):
 class StandaloneTeleopLink:
     """The teleop console's link to a session in this process."""
 
-    def __init__(self, session, teleop) -> None:
+    def __init__(self, session, teleop, dataset: str | None = None) -> None:
         self.session = session
         self.teleop = teleop
+        self.dataset = dataset
 
     def send(self, key: str) -> dict:
         if key == "record":
-            self.session.set_recording(not self.session.brain.recorder)
+            self.session.set_recording(not self.session.brain.recorder, self.dataset)
             return {"ok": True, "result": {"recording": bool(self.session.brain.recorder)}}
         self.teleop.command(key)
         return {"ok": True, "result": {"key": key}}
@@ -206,7 +207,7 @@ def _standalone_teleop(config: BrainConfig, record: bool, dataset: str | None) -
         teleop = session.start_teleop(record=record, dataset=dataset)
         loop = threading.Thread(target=session.run_mode, name="brain-loop", daemon=True)
         loop.start()
-        main_console(StandaloneTeleopLink(session, teleop))
+        main_console(StandaloneTeleopLink(session, teleop, dataset))
         teleop.command("quit")
         loop.join(timeout=5.0)
     finally:
