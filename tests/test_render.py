@@ -17,7 +17,10 @@ from sim.world import Obstacle, Surface, load_world
 
 @pytest.fixture(scope="module")
 def world():
-    return load_world("default")
+    """The default world seen through a low webcam (400 mm, 7 deg down), where the
+    arena walls fill much of the view: the geometry these tests reason about."""
+    default = load_world("default")
+    return replace(default, camera=replace(default.camera, height_mm=400.0, tilt_deg=7.0))
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +106,7 @@ def _silhouette(world, obstacle, pose, shape) -> np.ndarray:
 
 
 def test_another_day_differs_only_where_the_room_changed(world):
-    day2 = load_world("default-day2")
+    day2 = replace(load_world("default-day2"), camera=world.camera)
     pose = (2000.0, 500.0, 90.0)
     today, tomorrow = Renderer(world, noise=None).render(pose), Renderer(day2, noise=None).render(pose)
     changed = _diff(today, tomorrow) > 8

@@ -37,7 +37,8 @@ def test_default_is_the_thesis_arena():
     assert {w.surface.texture for w in world.walls} >= {"door", "window", "poster"}
     assert world.people == ()
     assert len(world.labelled_places) == 14
-    assert 300 <= world.camera.height_mm <= 500 and 0 < world.camera.tilt_deg <= 10
+    # the mast camera sees the lab over the 500 mm arena walls (thesis 5.1)
+    assert 500 < world.camera.height_mm <= 1200 and 0 < world.camera.tilt_deg <= 15
     assert (world.camera.width_px, world.camera.height_px) == (320, 240)
 
 

@@ -9,9 +9,9 @@ seed: 11
 arena: [0, 0, 4000, 4000]
 ceiling_height_mm: 2800
 
-camera:               # a webcam on the Pioneer's top plate, like the thesis robot
-  height_mm: 400
-  tilt_deg: 7         # looking slightly down
+camera:               # the RGB camera on the mast on top of the thesis robot (its figure 10), high
+  height_mm: 950      # enough to see the lab over the 500 mm arena walls (section 5.1)
+  tilt_deg: 10        # looking slightly down
   hfov_deg: 60
   width_px: 320
   height_px: 240
