@@ -2,28 +2,17 @@
 
 from __future__ import annotations
 
-import importlib
-
-# (module, class) of every package's base error; each message names the file or
-# port at fault and what to do about it.
-_ERROR_CLASSES = [
-    ("memory.errors", "MemoryStoreError"),
-    ("memory.dataset", "DatasetError"),
-    ("sensors.camera", "CameraError"),
-    ("body.errors", "BodyError"),
-    ("sim.errors", "SimError"),
-    ("brain.learning.errors", "LearningError"),
-    ("brain.config", "ConfigError"),
-    ("brain.control", "ControlError"),
-]
+from body.errors import BodyError
+from brain.config import ConfigError
+from brain.control import ControlError
+from brain.learning.errors import LearningError
+from memory.dataset import DatasetError
+from memory.errors import MemoryStoreError
+from sensors.camera import CameraError
+from sim.errors import SimError
 
 
 def user_facing_errors() -> tuple[type[BaseException], ...]:
-    found = []
-    for module_name, class_name in _ERROR_CLASSES:
-        try:
-            module = importlib.import_module(module_name)
-        except ImportError:
-            continue
-        found.append(getattr(module, class_name))
-    return tuple(found)
+    """Each message names the file or port at fault and what to do about it."""
+    return (MemoryStoreError, DatasetError, CameraError, BodyError, SimError, LearningError, ConfigError,
+            ControlError)

@@ -97,9 +97,10 @@ def test_auto_cluster_count_from_area_and_step(two_days, tmp_path):
     assert result.exit_code == 0, result.output
     # 1 m^2 / (0.5 m)^2 x 4 headings
     assert "states       16" in result.output
-    missing = CliRunner().invoke(process, [str(two_days[0]), "-o", str(tmp_path / "m2")])
-    assert isinstance(missing.exception, LearningError)
-    assert "--area-m2" in str(missing.exception)
+    # by default the thesis arena: 16 m^2 / (0.5 m)^2 x 4 = 256, more than this day has
+    default = CliRunner().invoke(process, [str(two_days[0]), "-o", str(tmp_path / "m2")])
+    assert isinstance(default.exception, LearningError)
+    assert "256 states asked for" in str(default.exception)
 
 
 def test_too_many_clusters_for_the_pictures(two_days, tmp_path):

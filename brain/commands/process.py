@@ -46,9 +46,9 @@ def _cluster_count(value: str) -> int | None:
               help="Number of states, or 'auto': area / step^2 x 4 headings (thesis 4.3.1).")
 @click.option("--pca", type=click.IntRange(min=1), default=None,
               help="Project onto this many principal components before clustering.")
-@click.option("--area-m2", type=click.FloatRange(min=0, min_open=True), default=None,
-              help="Explored floor area [m^2], for --clusters auto.")
-@click.option("--step-mm", type=click.FloatRange(min=0, min_open=True), default=None,
+@click.option("--area-m2", type=click.FloatRange(min=0, min_open=True), default=16.0, show_default=True,
+              help="Explored floor area [m^2], for --clusters auto (the thesis arena: 4 x 4 m).")
+@click.option("--step-mm", type=click.FloatRange(min=0, min_open=True), default=500.0, show_default=True,
               help="Exploration step length [mm], for --clusters auto.")
 @click.option("--on-bad", type=click.Choice(["stop", "skip"]), default="stop", show_default=True,
               help="A bad row or picture stops processing, or is reported and left out.")
