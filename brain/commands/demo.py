@@ -4,19 +4,19 @@ on the built-in simulated arena."""
 from __future__ import annotations
 
 import json
+import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
 
-import numpy as np
-
 import click
+import numpy as np
 
 from brain.config import BrainConfig, load_config
 
 
 def _progress(label: str, length: int):
-    return click.progressbar(length=length, label=label, show_pos=True, show_eta=False, file=click.get_text_stream("stderr"))
+    return click.progressbar(length=length, label=label, show_pos=True, show_eta=False, file=sys.stderr)
 
 
 def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, methods: list[str],
@@ -34,6 +34,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         write_trails,
     )
     from brain.learning.navigator import Navigator
+    from brain.learning.states import estimate_cluster_count
     from brain.processing import ProcessOptions, ProcessSummary, build_model
     from brain.learning.model_store import save_model
     from brain.session import RobotSession
@@ -57,7 +58,14 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
 
     began = time.perf_counter()
     datasets = read_datasets([dataset], on_bad="skip", report=lambda m: click.echo(m, err=True))
-    options = ProcessOptions(method=method, clusters=None if clusters == "auto" else int(clusters),
+    n_clusters = None if clusters == "auto" else int(clusters)
+    pictures = sum(len(d.records) for d in datasets)
+    estimate = estimate_cluster_count(config.processing.arena_m2 * 1e6, config.training.step_mm)
+    if n_clusters is None and estimate > pictures // 8:
+        n_clusters = max(2, pictures // 8)
+        click.echo(f"{pictures} pictures are too few for {estimate} states (area / step^2 x 4): "
+                   f"using {n_clusters}; train longer for the thesis's estimate", err=True)
+    options = ProcessOptions(method=method, clusters=n_clusters,
                              pca=pca or None, seed=seed, area_m2=config.processing.arena_m2,
                              step_mm=config.training.step_mm, on_bad="skip", cache_dir=out / "features-cache")
 

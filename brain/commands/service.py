@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import logging
+import sys
 import threading
 from pathlib import Path
 
@@ -76,7 +77,7 @@ def status(config_path, socket_path, standalone, as_json):
 
 
 def _run_standalone(session, label: str, length: int | None, progress_of) -> None:
-    with click.progressbar(length=length, label=label, show_pos=True, file=click.get_text_stream("stderr")) as bar:
+    with click.progressbar(length=length, label=label, show_pos=True, file=sys.stderr) as bar:
         shown = [0]
 
         def tick() -> None:

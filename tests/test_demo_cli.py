@@ -1,0 +1,31 @@
+"""The experiment command behind `brain demo`, shrunk: a short wander, processing,
+every scenario start once per planner, the tables, the trail pictures and the JSON."""
+
+import json
+
+import cv2
+import pytest
+from click.testing import CliRunner
+
+from brain.commands.demo import benchmark
+
+
+@pytest.mark.timeout(300)
+def test_benchmark_navigation_end_to_end(tmp_path):
+    config = tmp_path / "robot.yaml"
+    config.write_text("robot: {port: 'fakepioneer://demo-cli'}\nnavigation: {max_actions: 6}\n")
+    out = tmp_path / "out"
+    result = CliRunner().invoke(benchmark, [
+        "navigation", "--config", str(config), "--steps", "60", "--runs", "1", "--out", str(out),
+        "--method", "kmeans", "--json", str(tmp_path / "summary.json"),
+    ], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert "Value Iteration with NG" in result.output and "Random Search" in result.output
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert set(summary["totals"]) == {"value-iteration", "random"}
+    runs = json.loads((out / "results.json").read_text())["runs"]
+    assert len(runs) == 8  # 4 scenario starts x 2 planners x 1 run
+    assert all(r["actions"] <= 6 for r in runs)
+    trails = sorted((out / "trails").glob("*.png"))
+    assert len(trails) == 8 and cv2.imread(str(trails[0])) is not None
+    assert (out / "dataset" / "truth.csv").exists()
