@@ -2,7 +2,7 @@
 the Brain loop, the body controller, ARCOS bytes, the fake Pioneer in the simulated
 arena, the simulated camera, PHOG, clustering, the transition model, the planner."""
 
-import math
+import csv
 
 import pytest
 
@@ -37,9 +37,15 @@ def test_train_process_and_reach_a_goal(tmp_path):
                                                        cache_dir=tmp_path / "cache", workers=1))
         save_model(tmp_path / "model", model)
 
-        # the goal: the view after a right turn from where the robot is put down
-        start = (500.0, 1000.0, 90.0)
-        goal = (500.0, 1000.0, 0.0)
+        # start where a recorded turn began, aim at where it ended: the model has
+        # seen that step, and the goal's view differs from the start's
+        truth = {row["picture"]: tuple(float(row[k]) for k in ("true_x_mm", "true_y_mm", "true_theta_deg"))
+                 for row in csv.DictReader(open(tmp_path / "dataset" / "truth.csv"))}
+        records = dataset.records
+        step = next(i for i in range(10, len(records) - 1)
+                    if records[i].action in ("left", "right") and records[i].outcome == "done"
+                    and records[i + 1].seq == records[i].seq + 1)
+        start, goal = truth[records[step].picture], truth[records[step + 1].picture]
         session.arena.place_robot(goal)
         goal_picture = session.take_picture()
         attempts = []
