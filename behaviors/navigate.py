@@ -59,8 +59,9 @@ class NavigateToGoal(Behaviour):
         return self.clock.now() - self.started_s
 
     def _fresh_frame(self):
-        if self.memory.latest(names.BODY_MOTION) is not None and self.memory.latest(names.BODY_MOTION).value is not None:
-            return None
+        motion = self.memory.latest(names.BODY_MOTION)
+        if motion is not None and motion.value is not None:
+            return None  # still moving
         frame = self.memory.latest(names.CAMERA_FRAME)
         last = self.memory.latest(names.BODY_RESULT)
         if frame is None or (last is not None and frame.timestamp <= last.value.ended_s):
