@@ -271,3 +271,19 @@ def test_belief_weighted_action_selection_stays_within_known_actions():
     assert choice.name == "go" and choice.state == 1
     with pytest.raises(LearningError, match="action_selection"):
         Navigator(two_state_model(), action_selection="vote")
+
+
+def test_repeat_unchanged_plans_on_where_an_action_leads_once_the_state_changes():
+    model = two_state_model()
+    model.counts.add(1, "stay", 0)  # "stay" from 1 sometimes reaches 0
+    navigator = Navigator(model, epsilon=0.0, rng=np.random.default_rng(0), repeat_unchanged=True)
+    navigator.set_goal_state(0)
+    planned = navigator._planning_transitions()
+    n = model.n_states
+    stay = model.counts.action_index("stay")
+    assert planned[stay * n + 1].toarray()[0].tolist() == [1.0, 0.0]  # self-loop dropped, renormalised
+    assert planned[stay * n + 0].toarray()[0].tolist() == [1.0, 0.0]  # never left: self-loop kept
+    navigator.observe_features(np.array([10.0, 0.0], np.float32))
+    navigator.report("go")
+    navigator.observe_features(np.array([0.0, 0.0], np.float32))  # learning drops the cached plan model
+    assert navigator._T_plan is None or navigator._T_plan is not planned

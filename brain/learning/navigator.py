@@ -177,6 +177,7 @@ class Navigator:
         self._goals: np.ndarray | None = None
         self._sweeper: PrioritizedSweeper | None = None
         self._T: sp.csr_matrix | None = None
+        self._T_plan: sp.csr_matrix | None = None  # _T without self-loops, for repeat_unchanged
         self._localization: Localization | None = None
         self._reported: int | None = None  # action index since the last observation
         self._state_before_action: int | None = None
@@ -407,6 +408,8 @@ class Navigator:
         T = self._transitions()
         if not self.repeat_unchanged:
             return T
+        if self._T_plan is not None:
+            return self._T_plan
         n = self.model.n_states
         coo = T.tocoo()
         stay = coo.col == (coo.row % n)
@@ -417,12 +420,14 @@ class Navigator:
         scale = np.where(moved_mass[rows] > 0, moved_mass[rows], 1.0)
         planned = sp.csr_matrix((data / scale, (rows, coo.col[keep])), shape=T.shape)
         planned.sort_indices()
+        self._T_plan = planned
         return planned
 
     def _learn_step(self, state: int, action: int, next_state: int) -> None:
         counts = self.model.counts
         counts.add(state, action, next_state)
         self._T = None
+        self._T_plan = None
         if self._sweeper is not None:
             next_states, probabilities = counts.next_state_probabilities(state, action)
             if self.repeat_unchanged and np.any(next_states != state):

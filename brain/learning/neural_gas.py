@@ -169,6 +169,16 @@ def neural_gas_epoch(
     return new_centres.astype(np.float32), totals
 
 
+def worst_point_of_each_cluster(labels: np.ndarray, nearest_sq: np.ndarray, k: int) -> np.ndarray:
+    """(k,) index of each cluster's worst-fitted point (its largest squared
+    distance to its centre); entries of empty clusters are undefined."""
+    worst_first = np.argsort(-nearest_sq, kind="stable")
+    clusters, first = np.unique(labels[worst_first], return_index=True)
+    worst_point = np.empty(k, dtype=np.int64)
+    worst_point[clusters] = worst_first[first]
+    return worst_point
+
+
 def relocate_dead_units(
     X: np.ndarray, centres: np.ndarray, labels: np.ndarray, nearest_sq: np.ndarray
 ) -> tuple[np.ndarray, int]:
@@ -185,10 +195,7 @@ def relocate_dead_units(
     givers = np.argsort(-cluster_error, kind="stable")[: min(dead.size, int((wins >= 2).sum()))]
     if givers.size == 0:
         return centres, 0
-    worst_first = np.argsort(-nearest_sq, kind="stable")
-    clusters, first = np.unique(labels[worst_first], return_index=True)
-    worst_point = np.empty(k, dtype=np.int64)
-    worst_point[clusters] = worst_first[first]
+    worst_point = worst_point_of_each_cluster(labels, nearest_sq, k)
     moved = np.array(centres, copy=True)
     moved[dead[: givers.size]] = X[worst_point[givers]]
     return moved, int(givers.size)
@@ -233,10 +240,7 @@ def relocate_useless_units(
     cluster_error[wins < 2] = -np.inf
     givers = np.argsort(-cluster_error, kind="stable")[:count]
     givers = givers[np.isfinite(cluster_error[givers])]
-    worst_first = np.argsort(-nearest_sq, kind="stable")
-    clusters, first = np.unique(labels[worst_first], return_index=True)
-    worst_point = np.empty(k, dtype=np.int64)
-    worst_point[clusters] = worst_first[first]
+    worst_point = worst_point_of_each_cluster(labels, nearest_sq, k)
     moved = np.array(centres, copy=True)
     moved[donors[: givers.size]] = X[worst_point[givers]]
     return moved
