@@ -20,8 +20,12 @@ from pathlib import Path
 from typing import Callable
 
 import cv2
+import numpy as np
 
 from behaviors.base import Status
+from brain.learning.errors import LearningError
+from brain.learning.map_quality import align_rigid
+from brain.learning.pose_graph import compose, inverse
 from brain.session import RobotSession
 from memory.dataset import read_dataset
 
@@ -109,7 +113,14 @@ def navigate_once(session: RobotSession, navigator_factory, scenario: str, start
     arena.place_robot(start_pose)
     session.take_picture()  # the next picture the brain sees is from the start
     navigator = navigator_factory()
-    navigator.set_goal_picture(goal_picture, goal_tolerance)
+    try:
+        if isinstance(navigator, OracleNavigator):
+            navigator.set_goal_world_pose(goal_pose)
+        else:
+            navigator.set_goal_picture(goal_picture, goal_tolerance)
+    except LearningError as exc:  # the model cannot aim there: a failed run, not a failed benchmark
+        error_mm, _ = pose_error(start_pose, goal_pose)
+        return RunResult(scenario, start, goal, method, run, False, False, 0, 0.0, f"no plan: {exc}", error_mm)
     truth = arena.body.truth_log
     first = len(truth) if truth is not None else 0
     behaviour = session.start_navigation(navigator)
@@ -126,7 +137,91 @@ def scenario_runs(world) -> list[tuple[str, str, str]]:
     return [(s.name, start, s.goal) for s in world.scenarios for start in s.starts]
 
 
-METHOD_LABELS = {"value-iteration": "Value Iteration with NG", "random": "Random Search"}
+METHOD_LABELS = {"pose-map": "Pose map (vision + odometry)", "value-iteration": "Value Iteration with NG",
+                 "random": "Random Search", "oracle": "Oracle (true pose, pose-map plan)"}
+
+
+class OracleNavigator:
+    """The experimenter's ceiling: a ``PoseNavigator`` fed the simulator's true pose
+    (carried into the map frame) instead of localizing from pictures, and aimed at
+    the goal's true pose. What it fails, the training data and the plan fail; what
+    only the pose-map row fails, perception does."""
+
+    def __init__(self, navigator, body, world_to_map) -> None:
+        self.navigator = navigator
+        self.body = body
+        self.world_to_map = np.asarray(world_to_map, dtype=np.float64)
+
+    def _in_map(self, pose) -> np.ndarray:
+        x, y, theta_deg = pose
+        return compose(self.world_to_map, np.array([x, y, math.radians(theta_deg)]))
+
+    def set_goal_world_pose(self, pose) -> None:
+        self.navigator.set_goal_pose(self._in_map(pose))
+
+    def observe(self, image, odom_pose=None):
+        return self.navigator.observe_true_pose(self._in_map(self.body.true_pose))
+
+    @property
+    def at_goal(self) -> bool:
+        return self.navigator.at_goal
+
+    def next_action(self):
+        return self.navigator.next_action()
+
+    def report(self, action: str, outcome: str) -> None:
+        self.navigator.report(action, outcome)
+
+
+def map_truth(model) -> tuple[np.ndarray, np.ndarray] | None:
+    """The true poses (N, 3) [mm, mm, rad] of a pose model's pictures, from the
+    truth.csv files the simulator wrote beside each dataset, and the mask of the
+    pictures found there; None if no dataset has one."""
+    truths: dict[str, tuple[float, float, float]] = {}
+    for folder in {str(Path(p).parent.parent) for p in model.pictures}:
+        path = Path(folder) / "truth.csv"
+        if not path.is_file():
+            continue
+        with open(path, newline="") as handle:
+            for row in csv.DictReader(handle):
+                truths[str(Path(folder) / row["picture"])] = (
+                    float(row["true_x_mm"]), float(row["true_y_mm"]), math.radians(float(row["true_theta_deg"])))
+    if not truths:
+        return None
+    found = np.array([p in truths for p in model.pictures])
+    poses = np.array([truths.get(p, (np.nan, np.nan, np.nan)) for p in model.pictures])
+    return poses, found
+
+
+def describe_pose_map(model) -> dict:
+    """The pose map's figures, against ground truth when the datasets have it."""
+    from brain.learning.map_quality import trajectory_error
+
+    provenance = model.provenance
+    report = {"pictures": provenance.get("pictures"), "placed": provenance.get("placed"),
+              "loop_closures": provenance.get("loop_closures"), "segments": provenance.get("segments")}
+    line = (f"{report['placed']} of {report['pictures']} pictures placed ({report['segments']} odometry segments), "
+            f"{report['loop_closures']} loop closures")
+    truth = map_truth(model)
+    if truth is not None and truth[1].sum() >= 3:
+        poses, found = truth
+        error = trajectory_error(model.poses[found], poses[found])
+        report.update(ate_rmse_mm=error.rmse_mm, ate_median_mm=error.median_mm,
+                      heading_rmse_deg=error.heading_rmse_deg, within_step=error.within_step)
+        line += (f"; against ground truth: ATE {error.rmse_mm:.0f} mm RMS (median {error.median_mm:.0f} mm), "
+                 f"heading {error.heading_rmse_deg:.1f} deg RMS, {100 * error.within_step:.1f}% within a step")
+    report["line"] = line
+    return report
+
+
+def world_to_map(model) -> np.ndarray | None:
+    """The rigid transform from the simulator's world frame into the map's, fitted
+    on the training pictures' true poses; None without ground truth."""
+    truth = map_truth(model)
+    if truth is None or truth[1].sum() < 3:
+        return None
+    poses, found = truth
+    return inverse(align_rigid(model.poses[found], poses[found]))
 
 
 def results_table(results: list[RunResult]) -> str:

@@ -66,9 +66,10 @@ class DescriptorCache:
     picture's size, so a cached picture can still be checked against the others."""
 
     def __init__(self, cache_dir: str | os.PathLike, settings: PhogSettings) -> None:
-        fingerprint = json.dumps({"phog": settings.to_dict(), "version": DESCRIPTOR_VERSION}, sort_keys=True)
+        kind = _descriptor_kind(settings)
+        fingerprint = json.dumps({kind: settings.to_dict(), "version": DESCRIPTOR_VERSION}, sort_keys=True)
         settings_hash = hashlib.sha256(fingerprint.encode()).hexdigest()[:16]
-        self.folder = Path(cache_dir) / f"phog-{settings_hash}"
+        self.folder = Path(cache_dir) / f"{kind}-{settings_hash}"
         self._dtype = np.dtype(
             [("width", "<i4"), ("height", "<i4"), ("descriptor", "<f4", (settings.descriptor_length,))]
         )
@@ -107,6 +108,12 @@ class DescriptorCache:
             raise LearningError(f"{final}: cannot write to the feature cache ({exc.strerror}); free disk space or pass another cache folder") from exc
 
 
+def _descriptor_kind(settings) -> str:
+    """The cache folder's prefix: "phog" for PhogSettings, "appearance" for the
+    pose map's AppearanceSettings (PHOG beside a thumbnail)."""
+    return "phog" if isinstance(settings, PhogSettings) else "appearance"
+
+
 def content_key(data: bytes) -> str:
     """Hash of a picture file's bytes: equal files share one cache entry."""
     return hashlib.blake2b(data, digest_size=16).hexdigest()
@@ -127,7 +134,8 @@ class _DescribeJob:
         image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR) if data else None
         if image is None:
             return _Described(picture.index, None, None, "corrupt")
-        descriptor = phog_descriptor(image, self.settings)
+        descriptor = self.settings.describe(image) if hasattr(self.settings, "describe") else \
+            phog_descriptor(image, self.settings)
         size = (image.shape[1], image.shape[0])
         if self.cache is not None:
             self.cache.store(content_key(data), descriptor, size)
@@ -151,7 +159,7 @@ def _one_opencv_thread() -> Iterator[None]:
 
 
 class FeatureExtractor:
-    """PHOG vectors of many pictures, in ``workers`` processes, through the cache.
+    """PHOG vectors (or, given AppearanceSettings, appearance vectors) of many pictures, in ``workers`` processes, through the cache.
 
     ``cache_dir`` None disables the cache. Fewer than ``pool_min_pictures``
     uncached pictures are described in this process: starting workers costs

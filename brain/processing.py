@@ -15,6 +15,7 @@ shows progress bars and the brain daemon can run it off its loop and poll.
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 from contextlib import nullcontext
 from dataclasses import dataclass, field
@@ -29,6 +30,11 @@ from brain.extraction import FeatureExtractor, content_key
 from brain.learning.errors import LearningError
 from brain.learning.model_store import Model
 from brain.learning.phog import PhogSettings
+from brain.learning.place_recognition import AppearanceSettings, same_spot_distance
+from brain.learning.pose_graph import compose
+from brain.learning.pose_map import MapInput, MapSettings, action_motions, build_pose_map, segments_of
+from brain.learning.pose_model import PoseModel
+from brain.learning.pose_navigator import BLOCKED_OUTCOMES
 from brain.learning.states import METHODS, cluster_states, estimate_cluster_count
 from brain.learning.transitions import TransitionCounts
 from memory.dataset import Dataset, DatasetError
@@ -205,3 +211,98 @@ def _version() -> str:
         return metadata.version("robot-brain")
     except metadata.PackageNotFoundError:
         return "unknown"
+
+
+# The thesis robot's nominal motions [mm, mm, deg], for datasets that carry no
+# odometry and actions no other dataset shows with odometry.
+NOMINAL_MOTIONS = (("move", 500.0, 0.0, 0.0), ("left", 0.0, 0.0, 90.0), ("right", 0.0, 0.0, -90.0),
+                   ("obstacle", -300.0, 0.0, 0.0))
+
+
+@dataclass(frozen=True)
+class PoseMapOptions:
+    """What the pose map is built with (see ``brain.learning.pose_map``)."""
+
+    appearance: AppearanceSettings = field(default_factory=AppearanceSettings)
+    map_settings: MapSettings = field(default_factory=MapSettings)
+    nominal_motions: tuple[tuple[str, float, float, float], ...] = NOMINAL_MOTIONS
+
+
+def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
+                     pose_options: PoseMapOptions = PoseMapOptions(),
+                     progress: Progress | None = None, report: Report | None = None) -> PoseModel:
+    """Appearances, odometry segments and the relaxed pose map of ``datasets``."""
+    progress = progress or no_progress
+    records = [record for dataset in datasets for record in dataset.records]
+    if not records:
+        names = ", ".join(str(d.folder) for d in datasets)
+        raise DatasetError(f"{names}: no usable rows to learn from; record a dataset first")
+    extractor = FeatureExtractor(pose_options.appearance, cache_dir=options.cache_dir,
+                                 workers=options.workers, on_bad=options.on_bad, report=report)
+    with progress("appearances", len(records)) as advance:
+        extracted = extractor.extract(records, progress=advance)
+    appearances, kept = extracted if options.on_bad == "skip" else (extracted, np.arange(len(records)))
+    kept_records = [records[i] for i in kept]
+    dataset_of = np.concatenate([np.full(len(d.records), k) for k, d in enumerate(datasets)])[kept]
+    actions = _action_names(datasets)
+    action_index = {name: i for i, name in enumerate(actions)}
+    seqs = np.array([r.seq for r in kept_records], dtype=np.int64)
+    odometry = np.array([(r.odom_x_mm, r.odom_y_mm, np.radians(r.odom_theta_deg)) for r in kept_records])
+    taken = np.array([action_index[r.action] for r in kept_records], dtype=np.int64)
+    blocked = np.array([r.outcome in BLOCKED_OUTCOMES for r in kept_records])
+    segment = segments_of(dataset_of, seqs)
+    moving = np.zeros(len(segment), dtype=bool)
+    for s in np.unique(segment):
+        rows = segment == s
+        moving[rows] = bool(np.any(odometry[rows] != 0.0))
+    motions = action_motions(odometry, segment, taken, blocked, len(actions), moving)
+    for name, dx, dy, dtheta in pose_options.nominal_motions:
+        if name in action_index and not np.all(np.isfinite(motions[action_index[name]])):
+            motions[action_index[name]] = (dx, dy, np.radians(dtheta))
+    unknown = [a for a in actions if not np.all(np.isfinite(motions[action_index[a]]))]
+    blind = np.unique(segment[~moving])
+    for s in blind:
+        rows = np.flatnonzero(segment == s)
+        odometry[rows] = _dead_reckoned(rows, taken, blocked, np.nan_to_num(motions))
+    if len(blind) and report:
+        report(f"{int(np.count_nonzero(~moving))} pictures come without odometry: placed by the actions' "
+               f"typical motions" + (f" (unknown for {', '.join(unknown)}: taken as no motion)" if unknown else ""))
+    data = MapInput(appearances, odometry, segment, taken, blocked | ~moving)
+    with progress("pose map (place recognition, placement, relaxation)", len(segment)) as advance:
+        result = build_pose_map(data, pose_options.map_settings, report=report, progress=advance)
+    placed = result.placed
+    closures = result.loop_closures
+    length = pose_options.appearance.phog.descriptor_length
+    step = np.nanmax(np.hypot(motions[:, 0], motions[:, 1])) if np.isfinite(motions).any() else 500.0
+    spot_mm, spot_rad = 0.5 * float(step), math.radians(15.0)
+    match_scales = (same_spot_distance(appearances[placed][:, :length], result.poses[placed], spot_mm, spot_rad),
+                    same_spot_distance(appearances[placed][:, length:], result.poses[placed], spot_mm, spot_rad))
+    enforced = tuple(a for a in options.enforced_actions if a in actions)
+    if enforced and len(enforced) == len(actions):
+        raise LearningError(f"the datasets hold only enforced actions ({', '.join(enforced)}); "
+                            f"nothing the robot could choose was recorded")
+    rows = np.flatnonzero(placed)
+    provenance = {
+        "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "software": f"robot-brain {_version()}",
+        "datasets": [{"folder": os.fspath(d.folder), "rows": len(d.records)} for d in datasets],
+        "pictures": int(len(kept_records)), "placed": int(placed.sum()), "segments": int(segment.max() + 1),
+        "without_odometry": int(np.count_nonzero(~moving)),
+        "candidate_matches": int(result.candidate_matches), "loop_closures": int(len(closures)),
+    }
+    return PoseModel(appearance=pose_options.appearance, map_settings=pose_options.map_settings,
+                     poses=result.poses[rows], appearances=appearances[rows],
+                     pictures=[os.fspath(kept_records[i].picture_path) for i in rows],
+                     segments=segment[rows], taken=taken[rows], blocked=blocked[rows], actions=actions,
+                     motions=motions, match_scales=match_scales, enforced_actions=enforced,
+                     provenance=provenance)
+
+
+def _dead_reckoned(rows: np.ndarray, taken: np.ndarray, blocked: np.ndarray, motions: np.ndarray) -> np.ndarray:
+    """Odometry made up from the actions' typical motions; a blocked action went nowhere."""
+    poses = np.zeros((len(rows), 3))
+    for k in range(1, len(rows)):
+        previous = rows[k - 1]
+        step = np.zeros(3) if blocked[previous] else motions[taken[previous]]
+        poses[k] = compose(poses[k - 1], step)
+    return poses

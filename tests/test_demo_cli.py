@@ -22,10 +22,11 @@ def test_benchmark_navigation_end_to_end(tmp_path):
     assert result.exit_code == 0, result.output
     assert "Value Iteration with NG" in result.output and "Random Search" in result.output
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert set(summary["totals"]) == {"value-iteration", "random"}
+    assert set(summary["totals"]) == {"pose-map", "value-iteration", "random", "oracle"}
+    assert summary["pose_map"]["placed"] > 0 and summary["pose_map"]["ate_rmse_mm"] >= 0
     runs = json.loads((out / "results.json").read_text())["runs"]
-    assert len(runs) == 8  # 4 scenario starts x 2 planners x 1 run
+    assert len(runs) == 16  # 4 scenario starts x 4 methods x 1 run
     assert all(r["actions"] <= 6 for r in runs)
     trails = sorted((out / "trails").glob("*.png"))
-    assert len(trails) == 8 and cv2.imread(str(trails[0])) is not None
+    assert len(trails) == 16 and cv2.imread(str(trails[0])) is not None
     assert (out / "dataset" / "truth.csv").exists()

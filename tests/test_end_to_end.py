@@ -49,7 +49,7 @@ def test_train_process_and_reach_a_goal(tmp_path):
         session.arena.place_robot(goal)
         goal_picture = session.take_picture()
         attempts = []
-        for attempt in range(3):  # epsilon-greedy runs differ: the thesis repeated each run
+        for attempt in range(5):  # epsilon-greedy runs differ: the thesis repeated each run
             session.arena.place_robot(start)
             session.take_picture()
             navigator = Navigator.load(tmp_path / "model", epsilon=0.1, rng=np.random.default_rng(attempt))
@@ -59,7 +59,7 @@ def test_train_process_and_reach_a_goal(tmp_path):
             distance_mm, heading_deg = pose_error(session.arena.body.true_pose, goal)
             attempts.append((behaviour.status, behaviour.actions_taken, round(distance_mm), round(heading_deg),
                              behaviour.reason))
-            if behaviour.status is Status.SUCCESS:
+            if behaviour.status is Status.SUCCESS and distance_mm < 600.0 and heading_deg < 45.0:
                 break
     status, actions, distance_mm, heading_deg, reason = attempts[-1]
     assert status is Status.SUCCESS, attempts

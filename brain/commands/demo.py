@@ -25,6 +25,9 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     """Train (unless ``dataset`` is given: reuse it), process, navigate every
     scenario ``runs`` times per planner in ``methods``; print the tables."""
     from brain.experiments import (
+        OracleNavigator,
+        describe_pose_map,
+        world_to_map,
         navigate_once,
         METHOD_LABELS,
         method_totals,
@@ -36,7 +39,9 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     from brain.learning.navigator import Navigator
     from brain.learning.states import estimate_cluster_count
     from brain.processing import ProcessOptions, ProcessSummary, build_model
-    from brain.learning.model_store import save_model
+    from brain.learning.model_store import load_pose_model, save_model, save_pose_model
+    from brain.learning.pose_navigator import PoseNavigator
+    from brain.processing import build_pose_model
     from brain.session import RobotSession
     from memory.dataset import read_datasets
 
@@ -81,6 +86,16 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     click.echo(f"processed: {summary.pictures} pictures -> {summary.states} states "
                f"({summary.empty_states} empty), {summary.transitions} transitions "
                f"in {timings['process_s']:.0f} s", err=True)
+    map_report = {}
+    w2m = None
+    if {"pose-map", "oracle"} & set(methods):
+        began = time.perf_counter()
+        pose_model = build_pose_model(datasets, options, progress=progress, report=lambda m: click.echo(m, err=True))
+        save_pose_model(model_folder, pose_model)
+        timings["pose_map_s"] = time.perf_counter() - began
+        map_report = describe_pose_map(pose_model)
+        click.echo(f"pose map: {map_report['line']} in {timings['pose_map_s']:.1f} s", err=True)
+        w2m = world_to_map(pose_model)
 
     navigation_config = config
     if test_world:
@@ -92,8 +107,15 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         with _progress("navigating (scenarios x methods x runs)", len(plan)) as bar:
             for index, (scenario, start, goal, nav_method, run) in enumerate(plan):
                 def factory(planner=nav_method, run_seed=seed * 1000 + index):
+                    rng = np.random.default_rng(run_seed)
+                    if planner in ("pose-map", "oracle"):
+                        navigator = PoseNavigator(load_pose_model(model_folder), rng=rng,
+                                                  epsilon=config.navigation.epsilon)
+                        if planner == "oracle":
+                            return OracleNavigator(navigator, session.arena.body, w2m)
+                        return navigator
                     options = {**config.navigator_options(), "planner": planner}
-                    return Navigator.load(model_folder, rng=np.random.default_rng(run_seed), **options)
+                    return Navigator.load(model_folder, rng=rng, **options)
 
                 results.append(navigate_once(session, factory, scenario, start, goal, nav_method, run,
                                              goal_tolerance))
@@ -116,6 +138,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         "goal_tolerance": goal_tolerance,
         "timings_s": timings,
         "totals": method_totals(results),
+        "pose_map": {k: v for k, v in map_report.items() if k != "line"},
     }
     write_results_json(results, out / "results.json", summary)
     click.echo(table)
@@ -166,8 +189,8 @@ def benchmark():
 @click.option("--clusters", default="auto", show_default=True, help="A number, or auto.")
 @click.option("--pca", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--epsilon", type=click.FloatRange(0, 1), default=0.1, show_default=True)
-@click.option("--planner", "planners", multiple=True, default=["value-iteration", "random"], show_default=True,
-              type=click.Choice(["value-iteration", "prioritized-sweeping", "policy-iteration", "random"]))
+@click.option("--planner", "planners", multiple=True, default=["pose-map", "value-iteration", "random", "oracle"], show_default=True,
+              type=click.Choice(["pose-map", "oracle", "value-iteration", "prioritized-sweeping", "policy-iteration", "random"]))
 @click.option("--world", default=None, help="Training world (default: the config's).")
 @click.option("--test-world", default=None, help="World variant for navigation: 'another day', e.g. default-changed.")
 @click.option("--dataset", type=click.Path(file_okay=False, exists=True), default=None,

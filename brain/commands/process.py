@@ -18,9 +18,10 @@ from typing import Callable, Iterator
 
 import click
 
-from brain.learning.model_store import save_model
+from brain.experiments import describe_pose_map
+from brain.learning.model_store import save_model, save_pose_model
 from brain.learning.states import METHODS
-from brain.processing import ProcessOptions, ProcessSummary, build_model
+from brain.processing import ProcessOptions, ProcessSummary, build_model, build_pose_model
 from memory.clock import RealClock
 from memory.dataset import read_datasets
 
@@ -57,8 +58,10 @@ def _cluster_count(value: str) -> int | None:
               default=None, help="Feature cache folder [default: none].")
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True,
               help="Feature extraction processes.")
+@click.option("--pose-map/--no-pose-map", default=True, show_default=True,
+              help="Also build the pose map (vision + odometry) the default navigator uses.")
 def process(datasets, model_folder, method, clusters, pca, area_m2, step_mm, on_bad, seed,
-            cache_dir, workers) -> None:
+            cache_dir, workers, pose_map) -> None:
     """Learn a model (states + transition counts) from DATASET folders."""
     clock = RealClock()
     started_s = clock.now()
@@ -69,8 +72,15 @@ def process(datasets, model_folder, method, clusters, pca, area_m2, step_mm, on_
     read = read_datasets(datasets, on_bad=on_bad, report=report)
     model = build_model(read, options, progress=_progress_bar, report=report)
     save_model(model_folder, model)
+    map_line = None
+    if pose_map:
+        pose_model = build_pose_model(read, options, progress=_progress_bar, report=report)
+        save_pose_model(model_folder, pose_model)
+        map_line = describe_pose_map(pose_model)["line"]
     summary = ProcessSummary.of(model)
     _print_summary(model_folder, summary, model.enforced_actions, clock.now() - started_s)
+    if map_line:
+        click.echo(f"  pose map     {map_line}")
 
 
 def _report_skipped(message: str) -> None:

@@ -202,3 +202,47 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
         raise LearningError(f"{path}: corrupt model file ({exc}); rebuild the model with "
                             f"'brain process'") from None
+
+
+POSE_MODEL_FILE = "posemap.json"
+POSE_ARRAYS_FILE = "posemap.npz"
+
+
+def save_pose_model(folder: str | os.PathLike, model) -> Path:
+    """Write a ``PoseModel`` beside (or without) the cluster model: posemap.json
+    (settings, lattice, provenance) and posemap.npz (poses, appearances, states,
+    counts)."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise LearningError(f"{folder}: cannot create the model folder ({exc.strerror})") from exc
+    description = {"format_version": FORMAT_VERSION, **model.description()}
+    _write_npz(folder / POSE_ARRAYS_FILE, model.to_arrays())
+    _write_atomically(folder / POSE_MODEL_FILE, (json.dumps(description, indent=2, sort_keys=True) + "\n").encode())
+    return folder
+
+
+def has_pose_model(folder: str | os.PathLike) -> bool:
+    return (Path(folder) / POSE_MODEL_FILE).is_file()
+
+
+def load_pose_model(folder: str | os.PathLike):
+    """Read a folder's ``PoseModel``; LearningError naming the file if it is missing or corrupt."""
+    from brain.learning.pose_model import PoseModel
+
+    folder = Path(folder)
+    path = folder / POSE_MODEL_FILE
+    try:
+        description = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise LearningError(f"{path}: no pose map here; build one with 'brain process DATASET -o {folder}'") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise LearningError(f"{path}: corrupt pose map description ({exc}); rebuild it with 'brain process'") from None
+    if not isinstance(description, dict) or description.get("format_version") != FORMAT_VERSION:
+        raise LearningError(f"{path}: not a pose map of format version {FORMAT_VERSION}; rebuild it with 'brain process'")
+    arrays = _read_npz(folder / POSE_ARRAYS_FILE)
+    try:
+        return PoseModel.from_parts(description, arrays)
+    except (KeyError, TypeError, ValueError, LearningError) as exc:
+        raise LearningError(f"{folder}: inconsistent pose map ({exc}); rebuild it with 'brain process'") from None

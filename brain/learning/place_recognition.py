@@ -1,0 +1,121 @@
+"""Place recognition: which training pictures were taken where this one was.
+
+The appearance of a picture is its PHOG vector (thesis 4.1) beside a tiny grey
+thumbnail. PHOG says what kind of edges lie where, and so which wall the robot
+faces; it changes little over a step towards a far wall. The thumbnail (16 x 12
+pixels, zero mean, unit norm, so global light changes cancel) keeps the layout of
+light and dark, which shifts with every step and every few degrees of turn.
+Both halves have unit length and are weighed equally; the distance between two
+appearances lies in [0, 2].
+
+``nearest`` answers the k most similar pictures of a set in blocks, so 50,000
+training pictures need no 50,000 x 50,000 matrix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import cv2
+import numpy as np
+
+from brain.learning.errors import LearningError
+from brain.learning.phog import PhogSettings, phog_descriptor
+
+
+@dataclass(frozen=True)
+class AppearanceSettings:
+    """PHOG settings and the thumbnail's size [px]; the thumbnail's weight beside PHOG."""
+
+    phog: PhogSettings = field(default_factory=PhogSettings)
+    thumbnail_width: int = 16
+    thumbnail_height: int = 12
+    thumbnail_weight: float = 1.0
+
+    @property
+    def descriptor_length(self) -> int:
+        return self.phog.descriptor_length + self.thumbnail_width * self.thumbnail_height
+
+    def to_dict(self) -> dict[str, Any]:
+        values = asdict(self)
+        values["phog"] = self.phog.to_dict()
+        return values
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> "AppearanceSettings":
+        values = dict(values)
+        return cls(phog=PhogSettings.from_dict(values.pop("phog")), **values)
+
+    def describe(self, image: np.ndarray) -> np.ndarray:
+        return appearance_descriptor(image, self)
+
+
+def appearance_descriptor(image: np.ndarray, settings: AppearanceSettings = AppearanceSettings()) -> np.ndarray:
+    """PHOG (unit length) then the weighted thumbnail (unit length), float32."""
+    if image is None or image.ndim not in (2, 3) or image.size == 0:
+        raise LearningError("an appearance needs a grey or BGR picture")
+    phog = phog_descriptor(image, settings.phog).astype(np.float32)
+    norm = float(np.linalg.norm(phog))
+    if norm > 0:
+        phog /= norm
+    grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
+    small = cv2.resize(grey, (settings.thumbnail_width, settings.thumbnail_height),
+                       interpolation=cv2.INTER_AREA).astype(np.float32).ravel()
+    small -= small.mean()
+    norm = float(np.linalg.norm(small))
+    if norm > 0:
+        small /= norm
+    return np.concatenate([phog, settings.thumbnail_weight * small]).astype(np.float32)
+
+
+def phog_part(appearances: np.ndarray, settings: AppearanceSettings) -> np.ndarray:
+    """The (unit-length) PHOG halves of appearance vectors."""
+    return appearances[..., :settings.phog.descriptor_length]
+
+
+def nearest(queries: np.ndarray, references: np.ndarray, k: int, block: int = 2048,
+            exclude=None) -> tuple[np.ndarray, np.ndarray]:
+    """(indices, distances), each (Q, k), of the k references nearest to every
+    query, nearest first. ``exclude(rows, distances)`` may set distances of
+    pairs that must not match to inf in place (rows: the block's query indices)."""
+    queries = np.asarray(queries, dtype=np.float32)
+    references = np.asarray(references, dtype=np.float32)
+    k = min(k, len(references))
+    reference_sq = np.sum(references ** 2, axis=1)
+    indices = np.zeros((len(queries), k), dtype=np.int64)
+    distances = np.zeros((len(queries), k), dtype=np.float32)
+    for start in range(0, len(queries), block):
+        q = queries[start:start + block]
+        squared = np.sum(q ** 2, axis=1)[:, None] + reference_sq[None, :] - 2.0 * (q @ references.T)
+        np.maximum(squared, 0.0, out=squared)
+        if exclude is not None:
+            exclude(np.arange(start, start + len(q)), squared)
+        if k < len(references):
+            part = np.argpartition(squared, k - 1, axis=1)[:, :k]
+        else:
+            part = np.tile(np.arange(len(references)), (len(q), 1))
+        chosen = np.take_along_axis(squared, part, axis=1)
+        order = np.argsort(chosen, axis=1, kind="stable")
+        indices[start:start + len(q)] = np.take_along_axis(part, order, axis=1)
+        distances[start:start + len(q)] = np.sqrt(np.take_along_axis(chosen, order, axis=1))
+    return indices, distances
+
+
+def same_spot_distance(descriptors: np.ndarray, poses: np.ndarray, radius_mm: float, radius_rad: float,
+                       max_pairs: int = 200_000) -> float:
+    """The median descriptor distance between pictures taken within ``radius_mm``
+    and ``radius_rad`` of each other (poses (N, 3) [mm, mm, rad] from the map): the
+    scale of the localizer's likelihood, learned from the data."""
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(poses[:, :2]).query_pairs(radius_mm, output_type="ndarray")
+    if len(pairs) > max_pairs:
+        pairs = pairs[np.linspace(0, len(pairs) - 1, max_pairs).astype(np.int64)]
+    if len(pairs):
+        turn = np.abs((poses[pairs[:, 0], 2] - poses[pairs[:, 1], 2] + np.pi) % (2 * np.pi) - np.pi)
+        pairs = pairs[turn <= radius_rad]
+    if len(pairs) == 0:
+        return 0.15
+    distances = np.linalg.norm(descriptors[pairs[:, 0]] - descriptors[pairs[:, 1]], axis=1)
+    return max(float(np.median(distances)), 1e-3)

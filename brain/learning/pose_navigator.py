@@ -1,0 +1,369 @@
+"""Navigation on the pose map: where am I (a particle filter), what to do (a plan).
+
+``PoseNavigator`` speaks the same API as the thesis's ``Navigator``::
+
+    navigator = PoseNavigator(pose_model, rng=np.random.default_rng(1))
+    navigator.set_goal_picture(goal_image)            # or set_goal_pose((x, y, theta_rad))
+    while True:
+        navigator.observe(camera_image, odom_pose)    # odometry (x_mm, y_mm, theta_deg), or None
+        if navigator.at_goal:
+            break
+        choice = navigator.next_action()
+        outcome = robot.do(choice.name)
+        navigator.report(choice.name, outcome)
+
+Localization is appearance-based Monte Carlo localization (Dellaert, Fox,
+Burgard & Thrun 1999) on the map's pictures: particles are poses in the map
+frame; the odometry between two pictures (or, without odometry, the reported
+action's typical motion) moves them with noise; each picture's nearest training
+appearances weigh them by how close they lie to where those pictures were taken.
+A look-alike elsewhere wins nothing unless the odometry agrees, and a few
+particles are drawn afresh from the matches at every step so that a wrong belief
+recovers (sensor resetting, Lenser & Veloso 2000).
+
+Planning is value iteration over a fine lattice of poses (``pose_planner``); the
+action is chosen on the belief (QMDP: every particle's action values, weighed by
+the particle), epsilon-greedily. A move that ended blocked is learned at once:
+that lattice pose's action leads nowhere, and the plan is solved again.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from brain.learning.errors import LearningError
+from brain.learning.place_recognition import nearest
+from brain.learning.policy import choose_action
+from brain.learning.pose_graph import compose, relative, wrap
+from brain.learning.pose_model import PoseModel
+from brain.learning.pose_planner import FreeSpace, LatticePlanner, lattice_for
+
+PLANNERS = ("value-iteration", "random")
+BLOCKED_OUTCOMES = ("stalled", "obstacle")
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """Where the robot believes it is: a map pose (x_mm, y_mm, theta_rad), the
+    belief's mass within a step and 45 deg of it (0..1), its lattice state (-1:
+    none known), and the appearance distance of the picture's best match."""
+
+    pose: tuple[float, float, float]
+    confidence: float
+    state: int
+    match_distance: float
+
+
+@dataclass(frozen=True)
+class PoseChoice:
+    name: str
+    state: int
+    confidence: float
+    greedy: bool
+
+
+class ParticleFilter:
+    """Poses and weights; every draw from the caller's generator."""
+
+    def __init__(self, count: int, rng: np.random.Generator) -> None:
+        self.count = count
+        self.rng = rng
+        self.poses = np.zeros((0, 3))
+        self.weights = np.zeros(0)
+
+    @property
+    def empty(self) -> bool:
+        return len(self.poses) == 0
+
+    def draw_from(self, centres: np.ndarray, weights: np.ndarray, count: int, spread_mm: float,
+                  spread_rad: float) -> np.ndarray:
+        chosen = self.rng.choice(len(centres), size=count, p=weights / weights.sum())
+        noise = self.rng.normal(size=(count, 3)) * [spread_mm, spread_mm, spread_rad]
+        drawn = centres[chosen] + noise
+        drawn[:, 2] = wrap(drawn[:, 2])
+        return drawn
+
+    def reset(self, centres: np.ndarray, weights: np.ndarray, spread_mm: float, spread_rad: float) -> None:
+        self.poses = self.draw_from(centres, weights, self.count, spread_mm, spread_rad)
+        self.weights = np.full(self.count, 1.0 / self.count)
+
+    def move(self, motion: np.ndarray, sigma: np.ndarray) -> None:
+        noisy = motion[None, :] + self.rng.normal(size=(len(self.poses), 3)) * sigma[None, :]
+        self.poses = compose(self.poses, noisy)
+
+    def weigh(self, likelihood: np.ndarray) -> None:
+        weights = self.weights * likelihood
+        total = weights.sum()
+        self.weights = weights / total if total > 0 else np.full(len(weights), 1.0 / len(weights))
+
+    def resample_if_needed(self) -> None:
+        effective = 1.0 / float(np.sum(self.weights ** 2))
+        if effective >= 0.5 * len(self.weights):
+            return
+        positions = (self.rng.random() + np.arange(len(self.weights))) / len(self.weights)
+        chosen = np.minimum(np.searchsorted(np.cumsum(self.weights), positions), len(self.weights) - 1)
+        self.poses = self.poses[chosen]
+        self.weights = np.full(len(chosen), 1.0 / len(chosen))
+
+    def replace(self, share: float, drawn_from) -> None:
+        """Replace ``share`` of the particles (lowest weights first) by fresh draws."""
+        count = int(round(share * len(self.poses)))
+        if count <= 0:
+            return
+        lowest = np.argsort(self.weights)[:count]
+        self.poses[lowest] = drawn_from(count)
+        self.weights[lowest] = np.median(self.weights)
+        self.weights /= self.weights.sum()
+
+    def mass_near(self, pose: np.ndarray, radius_mm: float, radius_rad: float) -> float:
+        close = (np.hypot(self.poses[:, 0] - pose[0], self.poses[:, 1] - pose[1]) <= radius_mm) & \
+                (np.abs(wrap(self.poses[:, 2] - pose[2])) <= radius_rad)
+        return float(self.weights[close].sum())
+
+    def estimate(self, radius_mm: float, radius_rad: float) -> np.ndarray:
+        """The weighted mean of the particles near the densest one (not the mean of
+        two look-alike modes, which lies between them)."""
+        sample = self.poses[np.argsort(self.weights)[::-1][:64]]
+        density = [self.mass_near(p, radius_mm, radius_rad) for p in sample]
+        centre = sample[int(np.argmax(density))]
+        close = (np.hypot(self.poses[:, 0] - centre[0], self.poses[:, 1] - centre[1]) <= radius_mm) & \
+                (np.abs(wrap(self.poses[:, 2] - centre[2])) <= radius_rad)
+        w = self.weights[close]
+        p = self.poses[close]
+        heading = math.atan2(float(np.sum(w * np.sin(p[:, 2]))), float(np.sum(w * np.cos(p[:, 2]))))
+        return np.array([np.sum(w * p[:, 0]) / w.sum(), np.sum(w * p[:, 1]) / w.sum(), heading])
+
+
+class PoseNavigator:
+    """Localize on a ``PoseModel`` and act towards a goal pose.
+
+    ``particles``: filter size; ``matches``: training appearances consulted per
+    picture; ``place_sigma_mm`` / ``place_sigma_deg``: how far from a matching
+    training picture's pose the robot may stand; ``motion_fraction`` and
+    ``motion_floor_mm`` / ``motion_floor_deg``: odometry noise of one action;
+    ``resetting``: share of particles drawn afresh from the matches each step;
+    ``arrive_mm`` / ``arrive_deg`` / ``arrive_confidence``: when the goal counts
+    as reached; the rest as in ``Navigator``.
+    """
+
+    def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
+                 rng: np.random.Generator | None = None, particles: int = 400, matches: int = 24,
+                 place_sigma_mm: float = 250.0, place_sigma_deg: float = 15.0,
+                 motion_fraction: float = 0.06, motion_floor_mm: float = 20.0, motion_floor_deg: float = 2.0,
+                 resetting: float = 0.03, arrive_mm: float = 350.0, arrive_deg: float = 40.0,
+                 arrive_confidence: float = 0.6, goal_value: float = 100.0, discount: float = 0.95,
+                 learn: bool = True, learn_confidence: float = 0.5) -> None:
+        if planner not in PLANNERS:
+            raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
+        if not 0.0 <= epsilon <= 1.0:
+            raise LearningError(f"epsilon must lie in [0, 1], got {epsilon}")
+        if not model.selectable_actions:
+            raise LearningError("the model has no action the robot may choose")
+        self.model = model
+        self.epsilon = float(epsilon)
+        self.planner = planner
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.filter = ParticleFilter(int(particles), self.rng)
+        self.matches = int(matches)
+        self.place_sigma = np.array([place_sigma_mm, math.radians(place_sigma_deg)])
+        self.motion_fraction = float(motion_fraction)
+        self.motion_floor = np.array([motion_floor_mm, math.radians(motion_floor_deg)])
+        self.resetting = float(resetting)
+        self.arrive = np.array([arrive_mm, math.radians(arrive_deg)])
+        self.arrive_confidence = float(arrive_confidence)
+        self.learn = learn
+        self.learn_confidence = float(learn_confidence)
+        self._weighted = _weighted(model.appearances, model)
+        self._selectable = np.array([a not in model.enforced_actions for a in model.actions])
+        cell_mm, headings = lattice_for(model.motions)
+        self.planner_model = LatticePlanner(FreeSpace(model.poses, [model.paths()], cell_mm), model.motions,
+                                            self._selectable, headings, discount, goal_value)
+        self.goal_pose: np.ndarray | None = None
+        self._goals: np.ndarray | None = None
+        self._estimate: PoseEstimate | None = None
+        self._last_odom: np.ndarray | None = None
+        self._pending_motion = np.zeros(3)
+        self._pending_blocked = False
+        self._reported: int | None = None
+        self.last_outcome: str | None = None
+
+    # ------------------------------------------------------------------ goal
+    def describe(self, image: np.ndarray) -> np.ndarray:
+        return self.model.appearance.describe(image)
+
+    def set_goal_picture(self, image: np.ndarray, tolerance: float = 0.0) -> list[int]:
+        """Aim at where the goal picture's best matches were taken."""
+        return self.set_goal_features(self.describe(image))
+
+    def set_goal_features(self, appearance: np.ndarray, tolerance: float = 0.0) -> list[int]:
+        poses, weights, best = self._matches(appearance)
+        if best > 4.0:
+            raise LearningError(f"the goal picture matches no training picture well (best distance {best:.2f}); "
+                                f"take it where the robot was trained")
+        filter_ = ParticleFilter(256, np.random.default_rng(0))
+        filter_.reset(poses, weights, 1.0, 1e-3)
+        return self.set_goal_pose(filter_.estimate(*self.place_sigma))
+
+    def set_goal_pose(self, pose) -> list[int]:
+        """Aim at a map pose (x_mm, y_mm, theta_rad); plans at once. Returns the
+        planning lattice's goal states."""
+        self.goal_pose = np.asarray(pose, dtype=np.float64)
+        self._goals = self.planner_model.set_goal(self.goal_pose, *self.arrive)
+        return self._goals.tolist()
+
+    @property
+    def goal_states(self) -> list[int]:
+        return [] if self._goals is None else self._goals.tolist()
+
+    @property
+    def values(self) -> np.ndarray:
+        """V of every planning lattice state for the current goal."""
+        self._require_goal()
+        return self.planner_model.values.copy()
+
+    # ------------------------------------------------------------------ observing
+    def observe(self, image: np.ndarray, odom_pose=None) -> PoseEstimate:
+        return self.observe_features(self.describe(image), odom_pose)
+
+    def observe_features(self, appearance: np.ndarray, odom_pose=None) -> PoseEstimate:
+        """One step of the filter on a picture's appearance and, if given, the
+        odometry pose (x_mm, y_mm, theta_deg) at the picture."""
+        poses, weights, best = self._matches(appearance)
+        odom = None if odom_pose is None else np.array([odom_pose[0], odom_pose[1], math.radians(odom_pose[2])])
+        if self.filter.empty:
+            self.filter.reset(poses, weights, self.place_sigma[0], self.place_sigma[1])
+        else:
+            if odom is not None and self._last_odom is not None:
+                motion = relative(self._last_odom, odom)
+            else:
+                motion = self._pending_motion
+            self.filter.move(motion, self._motion_sigma(motion, self._pending_blocked))
+        self.filter.weigh(self._likelihood(poses, weights))
+        self.filter.resample_if_needed()
+        if self.resetting > 0:
+            share = self.resetting * float(weights.max())
+            self.filter.replace(share, lambda n: self.filter.draw_from(poses, weights, n, *self.place_sigma))
+        self._last_odom = odom
+        self._pending_motion = np.zeros(3)
+        self._pending_blocked = False
+        pose = self.filter.estimate(*self.place_sigma)
+        confidence = self.filter.mass_near(pose, 2 * self.place_sigma[0], math.radians(45.0))
+        state = int(self.planner_model.states_of(pose[None])[0])
+        self._reported = None
+        self._estimate = PoseEstimate(tuple(float(v) for v in pose), confidence, state, best)
+        return self._estimate
+
+    def observe_true_pose(self, pose) -> PoseEstimate:
+        """The oracle: the robot's true map pose (x_mm, y_mm, theta_rad) instead of a picture."""
+        pose = np.asarray(pose, dtype=np.float64)
+        self.filter.poses = np.repeat(pose[None], self.filter.count, axis=0)
+        self.filter.weights = np.full(self.filter.count, 1.0 / self.filter.count)
+        state = int(self.planner_model.states_of(pose[None])[0])
+        self._reported = None
+        self._estimate = PoseEstimate(tuple(float(v) for v in pose), 1.0, state, 0.0)
+        return self._estimate
+
+    @property
+    def localization(self) -> PoseEstimate | None:
+        return self._estimate
+
+    @property
+    def at_goal(self) -> bool:
+        """The belief holds ``arrive_confidence`` of its mass within the arrival
+        tolerance of the goal pose."""
+        if self._estimate is None or self.goal_pose is None:
+            return False
+        return self.filter.mass_near(self.goal_pose, *self.arrive) >= self.arrive_confidence
+
+    # ------------------------------------------------------------------ acting
+    def next_action(self) -> PoseChoice:
+        if self._estimate is None:
+            raise LearningError("observe a picture before asking for an action")
+        q_row = self._belief_q_row()
+        state, confidence = self._estimate.state, self._estimate.confidence
+        if self.planner != "random" and np.isfinite(q_row).any():
+            pick = choose_action(q_row, self.epsilon, self.rng)
+            index, greedy = pick.index, pick.greedy
+        else:
+            index, greedy = int(self.rng.choice(np.flatnonzero(self._selectable))), False
+        return PoseChoice(self.model.actions[index], state, confidence, greedy)
+
+    def report(self, action: str, outcome: str = "done") -> None:
+        """What was actually done since the last picture, and how it ended."""
+        if self._estimate is None:
+            raise LearningError("observe a picture before reporting an action")
+        names = self.model.actions
+        blocked = str(outcome) in BLOCKED_OUTCOMES
+        if action in names:
+            index = names.index(action)
+            motion = self.model.motions[index]
+            if np.all(np.isfinite(motion)) and not blocked:
+                self._pending_motion = compose(self._pending_motion, motion)
+            self._reported = index
+        else:
+            self._reported = None
+        self._pending_blocked = self._pending_blocked or blocked or action not in names
+        if (blocked and self.learn and action in names and self._selectable[names.index(action)]
+                and self._estimate.state >= 0 and self._estimate.confidence >= self.learn_confidence):
+            self.planner_model.block(self._estimate.state, names.index(action))
+        self.last_outcome = str(outcome)
+
+    def forget_position(self) -> None:
+        self.filter.poses = np.zeros((0, 3))
+        self.filter.weights = np.zeros(0)
+        self._estimate = None
+        self._last_odom = None
+        self._reported = None
+
+    # ------------------------------------------------------------------ internals
+    def _matches(self, appearance: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """Poses of the nearest training appearances, their weights, the best distance."""
+        appearance = np.asarray(appearance, dtype=np.float32)
+        if appearance.shape != (self.model.appearances.shape[1],):
+            raise LearningError(f"an appearance of this model has {self.model.appearances.shape[1]} numbers, "
+                                f"not shape {appearance.shape}")
+        found, distances = nearest(_weighted(appearance[None], self.model), self._weighted, self.matches)
+        d = distances[0].astype(np.float64)
+        weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
+        return self.model.poses[found[0]], weights, float(d[0])
+
+    def _likelihood(self, poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        particles = self.filter.poses
+        dxy = np.hypot(particles[:, None, 0] - poses[None, :, 0], particles[:, None, 1] - poses[None, :, 1])
+        dth = wrap(particles[:, None, 2] - poses[None, :, 2])
+        kernel = np.exp(-0.5 * (dxy / self.place_sigma[0]) ** 2 - 0.5 * (dth / self.place_sigma[1]) ** 2)
+        return 1e-3 + kernel @ weights
+
+    def _motion_sigma(self, motion: np.ndarray, blocked: bool) -> np.ndarray:
+        length = math.hypot(motion[0], motion[1])
+        xy = self.motion_floor[0] + self.motion_fraction * length
+        theta = self.motion_floor[1] + self.motion_fraction * abs(motion[2]) + math.radians(2.0) * length / 1000.0
+        sigma = np.array([xy, xy, theta])
+        return sigma * (3.0 if blocked else 1.0)
+
+    def _belief_q_row(self) -> np.ndarray:
+        """QMDP: the particles' action values, weighed by the particles."""
+        self._require_goal()
+        states = self.planner_model.states_of(self.filter.poses)
+        known = states >= 0
+        if not known.any():
+            return np.full(len(self.model.actions), -np.inf)
+        q = self.planner_model.q(states[known])
+        weights = self.filter.weights[known]
+        return weights @ np.where(np.isfinite(q), q, 0.0) / weights.sum() + np.where(self._selectable, 0.0, -np.inf)
+
+    def _require_goal(self) -> None:
+        if self._goals is None:
+            raise LearningError("set a goal (picture or pose) before navigating")
+
+
+def _weighted(appearances: np.ndarray, model: PoseModel) -> np.ndarray:
+    """Appearances with each half divided by its same-spot scale: one distance
+    then weighs PHOG and thumbnail by how much each varies at one spot."""
+    length = model.appearance.phog.descriptor_length
+    phog_scale, thumbnail_scale = model.match_scales
+    return np.ascontiguousarray(np.hstack([appearances[:, :length] / phog_scale,
+                                           appearances[:, length:] / thumbnail_scale]), dtype=np.float32)

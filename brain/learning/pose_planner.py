@@ -1,0 +1,168 @@
+"""Plans on the pose map: value iteration over a fine lattice of poses.
+
+A lattice of 500 mm cells and four headings is coarser than the robot's real
+poses: a training robot whose heading drifted 40 degrees and a robot heading
+straight share a state, and the plan sends the straight one into the box the
+other one passed. So the plan is made where the robot really is, on a fine
+lattice (``cell_mm`` cells x ``headings`` bins), with every part of the model
+learned from the training data:
+
+* **Free space.** Where a training robot's centre went (the pictures' map poses
+  and the straight paths of the moves between them), widened by ``widen_cells``.
+* **Motions.** Each action's typical motion from the odometry (``pose_map``).
+* **Transitions.** An action from a lattice pose leads to the lattice pose its
+  typical motion reaches, if the path stays in free space; otherwise nowhere (a
+  self-loop: the way is blocked). A bump while driving blocks that pose's action
+  at once and the plan is solved again.
+
+Value iteration (thesis 2.1.3) on this deterministic model: goal poses keep the
+goal value, every other pose the discounted best successor. The action values of
+the belief's particles are averaged (QMDP) by the navigator.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from brain.learning.errors import LearningError
+from brain.learning.pose_graph import compose, wrap
+
+
+class FreeSpace:
+    """A grid of the cells a training robot's centre passed through."""
+
+    def __init__(self, poses: np.ndarray, paths: list[tuple[np.ndarray, np.ndarray]], cell_mm: float = 100.0,
+                 widen_cells: int = 1, margin_mm: float = 1000.0) -> None:
+        self.cell_mm = float(cell_mm)
+        low = poses[:, :2].min(axis=0) - margin_mm
+        high = poses[:, :2].max(axis=0) + margin_mm
+        self.origin = low
+        self.shape = tuple((np.ceil((high - low) / self.cell_mm)).astype(int) + 1)
+        points = [poses[:, :2]]
+        for start, end in paths:
+            for fraction in np.linspace(0.0, 1.0, 11):
+                points.append(start[:, :2] + fraction * (end[:, :2] - start[:, :2]))
+        cells = self.cells_of(np.vstack(points))
+        free = np.zeros(self.shape, dtype=bool)
+        free[cells[:, 0], cells[:, 1]] = True
+        if widen_cells > 0:
+            from scipy.ndimage import binary_dilation
+
+            free = binary_dilation(free, iterations=widen_cells)
+        self.free = free
+
+    def cells_of(self, points: np.ndarray) -> np.ndarray:
+        cells = np.floor((np.atleast_2d(points)[:, :2] - self.origin) / self.cell_mm).astype(np.int64)
+        return np.clip(cells, 0, np.array(self.shape) - 1)
+
+    def is_free(self, points: np.ndarray) -> np.ndarray:
+        points = np.atleast_2d(points)
+        inside = np.all((points[:, :2] >= self.origin) &
+                        (points[:, :2] < self.origin + np.array(self.shape) * self.cell_mm), axis=1)
+        cells = self.cells_of(points)
+        return inside & self.free[cells[:, 0], cells[:, 1]]
+
+
+def lattice_for(motions: np.ndarray) -> tuple[float, int]:
+    """(cell [mm], heading bins) fine enough for the actions' typical motions
+    (A, 3): a fifth of the longest step, and a multiple of the turns' bins of at
+    least 16 (a 90 deg turn: 16 bins of 22.5 deg)."""
+    finite = motions[np.all(np.isfinite(motions), axis=1)]
+    steps = np.hypot(finite[:, 0], finite[:, 1])
+    cell = float(steps.max()) / 5.0 if len(steps) and steps.max() >= 100.0 else 100.0
+    turns = np.abs(finite[:, 2])
+    turns = turns[turns >= math.radians(10.0)]
+    base = int(np.clip(round(2 * math.pi / float(turns.min())), 1, 64)) if len(turns) else 4
+    return cell, base * int(math.ceil(16 / base))
+
+
+class LatticePlanner:
+    """Value iteration over (free cell, heading bin) for the actions' typical motions."""
+
+    def __init__(self, free: FreeSpace, motions: np.ndarray, selectable: np.ndarray, headings: int = 16,
+                 discount: float = 0.95, goal_value: float = 100.0) -> None:
+        if headings < 1:
+            raise LearningError("the planning lattice needs at least one heading")
+        self.free = free
+        self.headings = int(headings)
+        self.discount = float(discount)
+        self.goal_value = float(goal_value)
+        self.motions = np.asarray(motions, dtype=np.float64)
+        self.selectable = np.asarray(selectable, dtype=bool) & np.all(np.isfinite(self.motions), axis=1)
+        cells = np.argwhere(free.free)
+        n_cells = len(cells)
+        self.cell_index = np.full(free.shape, -1, dtype=np.int64)
+        self.cell_index[cells[:, 0], cells[:, 1]] = np.arange(n_cells)
+        self.n_states = n_cells * self.headings
+        centres_xy = free.origin + (cells + 0.5) * free.cell_mm
+        bins = np.arange(self.headings)
+        self.centres = np.column_stack([np.repeat(centres_xy, self.headings, axis=0),
+                                        np.tile(wrap(bins * 2 * math.pi / self.headings), n_cells)])
+        self.successor = np.tile(np.arange(self.n_states)[:, None], (1, len(self.motions)))
+        for a in np.flatnonzero(self.selectable):
+            self.successor[:, a] = self._reach(a)
+        self.values = np.zeros(self.n_states)
+        self._goals = np.zeros(0, dtype=np.int64)
+
+    def states_of(self, poses: np.ndarray) -> np.ndarray:
+        """Lattice state of each pose (N, 3); -1 outside free space."""
+        poses = np.atleast_2d(poses)
+        cells = self.free.cells_of(poses)
+        cell = np.where(self.free.is_free(poses), self.cell_index[cells[:, 0], cells[:, 1]], -1)
+        heading = np.floor(wrap(poses[:, 2]) / (2 * math.pi / self.headings) + 0.5).astype(np.int64) % self.headings
+        return np.where(cell >= 0, cell * self.headings + heading, -1)
+
+    def _reach(self, action: int) -> np.ndarray:
+        motion = self.motions[action]
+        ends = compose(self.centres, np.broadcast_to(motion, self.centres.shape))
+        ok = np.ones(self.n_states, dtype=bool)
+        length = math.hypot(motion[0], motion[1])
+        for fraction in np.linspace(0.0, 1.0, max(2, int(length / (0.5 * self.free.cell_mm)) + 1)):
+            ok &= self.free.is_free(compose(self.centres, np.broadcast_to(motion * [fraction, fraction, 0.0],
+                                                                          self.centres.shape)))
+        target = self.states_of(ends)
+        return np.where(ok & (target >= 0), target, np.arange(self.n_states))
+
+    def set_goal(self, pose: np.ndarray, radius_mm: float, radius_rad: float) -> np.ndarray:
+        """Goal states: lattice poses within the radii of ``pose`` (at least the
+        nearest free one); solves the plan."""
+        distance = np.hypot(self.centres[:, 0] - pose[0], self.centres[:, 1] - pose[1])
+        turn = np.abs(wrap(self.centres[:, 2] - pose[2]))
+        goals = np.flatnonzero((distance <= radius_mm) & (turn <= radius_rad))
+        if goals.size == 0:
+            score = distance + turn * 1000.0
+            goals = np.array([int(np.argmin(score))])
+            if distance[goals[0]] > 2 * radius_mm + self.free.cell_mm:
+                raise LearningError("the goal lies where no training robot went; train there first")
+        self._goals = goals
+        self.values = np.zeros(self.n_states)
+        self.solve()
+        return goals
+
+    def solve(self, max_sweeps: int = 10_000, threshold: float = 1e-6) -> int:
+        """Value iteration to convergence from the current values."""
+        chosen = self.successor[:, self.selectable]
+        values = self.values.copy()
+        values[self._goals] = self.goal_value
+        for sweep in range(1, max_sweeps + 1):
+            new = self.discount * values[chosen].max(axis=1)
+            new[self._goals] = self.goal_value
+            change = float(np.max(np.abs(new - values)))
+            values = new
+            if change < threshold:
+                break
+        self.values = values
+        return sweep
+
+    def q(self, states: np.ndarray) -> np.ndarray:
+        """(N, A) action values of lattice states; -inf for actions never chosen."""
+        q = self.discount * self.values[self.successor[states]]
+        return np.where(self.selectable[None, :], q, -np.inf)
+
+    def block(self, state: int, action: int) -> None:
+        """The action went nowhere from this lattice state: learn it and replan."""
+        if self.successor[state, action] != state:
+            self.successor[state, action] = state
+            self.solve()

@@ -1,0 +1,188 @@
+"""The pose map on a synthetic world (tests/synthetic_rooms.py): appearances are
+smooth functions of the true pose, so every figure can be checked against truth."""
+
+import math
+
+import numpy as np
+import pytest
+
+from brain.learning.map_quality import trajectory_error
+from brain.learning.pose_graph import compose, inverse, relative, wrap
+from brain.learning.pose_map import MapInput, action_motions, build_pose_map, segments_of
+from brain.learning.pose_model import PoseModel
+from brain.learning.place_recognition import AppearanceSettings, same_spot_distance
+from brain.learning.pose_map import MapSettings
+from brain.learning.pose_navigator import PoseNavigator
+from tests.synthetic_rooms import ACTIONS, MOTIONS, Appearance, wander
+
+
+def _map_input(walks, appearance, blind=()):
+    truth = np.vstack([w.truth for w in walks])
+    odometry = np.vstack([np.zeros_like(w.odometry) if k in blind else w.odometry for k, w in enumerate(walks)])
+    dataset = np.concatenate([np.full(len(w.truth), k) for k, w in enumerate(walks)])
+    seqs = np.concatenate([np.arange(len(w.truth)) for w in walks])
+    actions = np.concatenate([w.actions for w in walks])
+    blocked = np.concatenate([[o == "stalled" for o in w.outcomes] for w in walks])
+    segment = segments_of(dataset, seqs)
+    return MapInput(appearance(truth), odometry, segment, actions, blocked), truth
+
+
+def _dead_reckon(data: MapInput, rows: np.ndarray, motions: np.ndarray) -> None:
+    for k in range(1, len(rows)):
+        previous = rows[k - 1]
+        step = np.zeros(3) if data.blocked[previous] else motions[data.actions[previous]]
+        data.odometry[rows[k]] = compose(data.odometry[rows[k - 1]], step)
+
+
+def test_one_wander_is_mapped_closer_to_the_truth_than_its_odometry():
+    appearance = Appearance(seed=1)
+    walk = wander(600, seed=2)
+    data, truth = _map_input([walk], appearance)
+    result = build_pose_map(data)
+    odometry_error = trajectory_error(walk.odometry, truth)
+    map_error = trajectory_error(result.poses, truth)
+    assert result.placed.all()
+    assert odometry_error.rmse_mm > 200.0
+    assert map_error.rmse_mm < 0.7 * odometry_error.rmse_mm
+
+
+def test_two_datasets_with_their_own_odometry_frames_are_joined_into_one():
+    appearance = Appearance(seed=1)
+    first = wander(400, seed=3, start=(500.0, 500.0, 0.0))
+    second = wander(400, seed=4, start=(3500.0, 3000.0, math.pi))  # odometry starts at zero again
+    data, truth = _map_input([first, second], appearance)
+    result = build_pose_map(data)
+    assert result.placed.all()
+    error = trajectory_error(result.poses, truth)
+    assert error.rmse_mm < 200.0 and error.within_step == 1.0
+    # the second dataset's start lands where it truly is in the first's frame
+    aligned = compose(_alignment(result.poses, truth), result.poses)
+    start = len(first.truth)
+    assert math.hypot(*(aligned[start, :2] - truth[start, :2])) < 300.0
+
+
+def test_a_dataset_without_odometry_is_placed_by_its_actions_typical_motions():
+    appearance = Appearance(seed=1)
+    first = wander(500, seed=5)
+    second = wander(300, seed=6, start=(2000.0, 2000.0, math.pi / 2))
+    data, truth = _map_input([first, second], appearance, blind=(1,))
+    has_odometry = data.segment == 0
+    motions = action_motions(data.odometry, data.segment, data.actions, data.blocked, 3, has_odometry)
+    np.testing.assert_allclose(motions[0], MOTIONS["move"], atol=1e-6)
+    _dead_reckon(data, np.flatnonzero(data.segment == 1), motions)
+    result = build_pose_map(data)
+    assert result.placed.all()
+    assert trajectory_error(result.poses, truth).within_step > 0.97
+
+
+def test_a_look_alike_pair_does_not_fold_the_map():
+    appearance = Appearance(seed=1)
+    # the view from (3000, 3000) facing east is a copy of the one from (1000, 1000) facing east
+    appearance.look_alikes.append((np.array([1000.0, 1000.0, 0.0]), np.array([3000.0, 3000.0, 0.0])))
+    walk = wander(800, seed=7)
+    data, truth = _map_input([walk], appearance)
+    result = build_pose_map(data)
+    # the false matches between the two places do not pull them together: the map
+    # is no worse than the odometry alone...
+    assert trajectory_error(result.poses, truth).rmse_mm <= 1.1 * trajectory_error(walk.odometry, truth).rmse_mm
+    # ...and every kept loop closure joins pictures that really were taken close together
+    pairs = result.loop_closures
+    apart = np.hypot(*(truth[pairs[:, 0], :2] - truth[pairs[:, 1], :2]).T)
+    assert np.mean(apart < 500.0) > 0.99
+
+
+def _model(walks, appearance):
+    data, truth = _map_input(walks, appearance)
+    result = build_pose_map(data)
+    motions = action_motions(data.odometry, data.segment, data.actions, data.blocked, 3,
+                             np.ones(len(data.segment), dtype=bool))
+    split = AppearanceSettings().phog.descriptor_length
+    scales = (same_spot_distance(data.appearances[:, :split], result.poses, 250.0, math.radians(15.0)),
+              same_spot_distance(data.appearances[:, split:], result.poses, 250.0, math.radians(15.0)))
+    model = PoseModel(AppearanceSettings(), MapSettings(), result.poses, data.appearances,
+                      [f"p{i}" for i in range(len(truth))], data.segment, data.actions, data.blocked,
+                      ACTIONS, motions, match_scales=scales)
+    return model, result, truth
+
+
+class _SyntheticRobot:
+    """Drives a synthetic robot for the navigator: true pose, odometry, pictures."""
+
+    def __init__(self, start, appearance, seed):
+        self.true = np.array(start, dtype=np.float64)
+        self.odometry = np.zeros(3)
+        self.appearance = appearance
+        self.rng = np.random.default_rng(seed)
+
+    def picture(self):
+        return self.appearance(self.true[None])[0]
+
+    def odom_deg(self):
+        return (self.odometry[0], self.odometry[1], math.degrees(self.odometry[2]))
+
+    def do(self, name):
+        motion = np.array(MOTIONS[name])
+        ahead = compose(self.true, motion)
+        if name == "move" and not (400 <= ahead[0] <= 3600 and 400 <= ahead[1] <= 3600):
+            return "stalled"
+        slip = [1 + self.rng.normal(0, 0.01), 0, 1 + self.rng.normal(0, 0.03)]
+        self.true = compose(self.true, motion * slip)
+        self.odometry = compose(self.odometry, motion)
+        return "done"
+
+
+def _drive(navigator, robot, max_actions=60):
+    for taken in range(max_actions):
+        navigator.observe_features(robot.picture(), robot.odom_deg())
+        if navigator.at_goal:
+            return taken
+        choice = navigator.next_action()
+        navigator.report(choice.name, robot.do(choice.name))
+    return None
+
+
+def test_the_navigator_reaches_a_goal_by_ground_truth_from_several_starts():
+    appearance = Appearance(seed=1)
+    model, result, truth = _model([wander(1500, seed=8)], appearance)
+    to_map = inverse(_alignment(result.poses, truth))
+    goal_true = np.array([3000.0, 3000.0, math.pi / 2])
+    arrived = 0
+    for run, start in enumerate([(500, 500, 0.0), (1000, 3500, -math.pi / 2), (2000, 500, math.pi / 2)]):
+        navigator = PoseNavigator(model, rng=np.random.default_rng(run), epsilon=0.0)
+        navigator.set_goal_features(appearance(goal_true[None])[0])
+        assert math.hypot(*(navigator.goal_pose[:2] - compose(to_map, goal_true)[:2])) < 400.0
+        robot = _SyntheticRobot(start, appearance, seed=run)
+        taken = _drive(navigator, robot)
+        error = math.hypot(*(robot.true[:2] - goal_true[:2]))
+        heading = abs(math.degrees(wrap(robot.true[2] - goal_true[2])))
+        if taken is not None and error <= 500 and heading <= 45:
+            arrived += 1
+    assert arrived >= 2
+
+
+def test_a_bump_blocks_that_action_in_the_plan_at_once():
+    appearance = Appearance(seed=1)
+    model, _, _ = _model([wander(800, seed=9)], appearance)
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0)
+    navigator.set_goal_pose(model.poses[400])
+    navigator.observe_features(model.appearances[10])
+    state = navigator.localization.state
+    move = ACTIONS.index("move")
+    before = navigator.planner_model.successor[state, move]
+    navigator.report("move", "stalled")
+    assert before != state
+    assert navigator.planner_model.successor[state, move] == state
+
+
+def _alignment(estimated, truth):
+    from brain.learning.map_quality import align_rigid
+
+    return align_rigid(estimated, truth)
+
+
+def test_a_goal_picture_from_nowhere_the_robot_has_been_is_refused():
+    appearance = Appearance(seed=1)
+    model, _, _ = _model([wander(300, seed=10)], appearance)
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0))
+    with pytest.raises(Exception, match="matches no training picture"):
+        navigator.set_goal_features(Appearance(seed=99)(np.array([[2000.0, 2000.0, 0.0]]))[0])
