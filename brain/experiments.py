@@ -253,6 +253,17 @@ def results_table(results: list[RunResult]) -> str:
     return "\n".join(lines)
 
 
+def wilson_interval(successes: int, runs: int, z: float = 1.96) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a success rate (Wilson 1927): honest at
+    0 and 100 %, where the normal approximation claims certainty."""
+    if runs == 0:
+        return 0.0, 1.0
+    p = successes / runs
+    centre = (p + z * z / (2 * runs)) / (1 + z * z / runs)
+    half = z * math.sqrt(p * (1 - p) / runs + z * z / (4 * runs * runs)) / (1 + z * z / runs)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
 def method_totals(results: list[RunResult]) -> dict:
     """Per method over all scenarios: success and reached rates, mean actions and
     time of the successful runs."""
@@ -260,9 +271,12 @@ def method_totals(results: list[RunResult]) -> dict:
     for method in dict.fromkeys(r.method for r in results):
         runs = [r for r in results if r.method == method]
         wins = [r for r in runs if r.success]
+        false_reached = [r for r in runs if r.reached and not r.truly_at_goal]
         totals[method] = {
             "runs": len(runs),
             "success_rate": len(wins) / len(runs),
+            "success_interval": wilson_interval(len(wins), len(runs)),
+            "false_reached_rate": len(false_reached) / len(runs),
             "reached_rate": sum(r.reached for r in runs) / len(runs),
             "mean_actions": sum(r.actions for r in wins) / len(wins) if wins else None,
             "mean_time_s": sum(r.time_s for r in wins) / len(wins) if wins else None,

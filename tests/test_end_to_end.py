@@ -1,6 +1,6 @@
 """Train, process and navigate on the simulator, through every layer: behaviours,
 the Brain loop, the body controller, ARCOS bytes, the fake Pioneer in the simulated
-arena, the simulated camera, PHOG, clustering, the transition model, the planner."""
+arena, the simulated camera, PHOG, the pose map, the particle filter, the planner."""
 
 import csv
 
@@ -9,9 +9,9 @@ import pytest
 from behaviors.base import Status
 from brain.config import BrainConfig
 from brain.experiments import pose_error, train
-from brain.learning.model_store import save_model
-from brain.learning.navigator import Navigator
-from brain.processing import ProcessOptions, build_model
+from brain.learning.model_store import load_pose_model, save_pose_model
+from brain.learning.pose_navigator import PoseNavigator
+from brain.processing import ProcessOptions, build_pose_model
 from brain.session import RobotSession
 from memory.dataset import read_dataset
 
@@ -33,9 +33,8 @@ def test_train_process_and_reach_a_goal(tmp_path):
         assert len(dataset.records) == 300 + len(enforced)  # back-offs are recorded too
         assert {r.action for r in dataset.records} >= {"move", "left", "right"}
 
-        model = build_model([dataset], ProcessOptions(method="kmeans", clusters=64, seed=0,
-                                                       cache_dir=tmp_path / "cache", workers=1))
-        save_model(tmp_path / "model", model)
+        model = build_pose_model([dataset], ProcessOptions(clusters=64, cache_dir=tmp_path / "cache", workers=1))
+        save_pose_model(tmp_path / "model", model)
 
         # start where a recorded turn began, aim at where it ended: the model has
         # seen that step, and the goal's view differs from the start's
@@ -52,7 +51,8 @@ def test_train_process_and_reach_a_goal(tmp_path):
         for attempt in range(5):  # epsilon-greedy runs differ: the thesis repeated each run
             session.arena.place_robot(start)
             session.take_picture()
-            navigator = Navigator.load(tmp_path / "model", epsilon=0.1, rng=np.random.default_rng(attempt))
+            navigator = PoseNavigator(load_pose_model(tmp_path / "model"), epsilon=0.1,
+                                      rng=np.random.default_rng(attempt))
             navigator.set_goal_picture(goal_picture)
             behaviour = session.start_navigation(navigator)
             session.run_mode()

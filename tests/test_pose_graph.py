@@ -87,3 +87,12 @@ def test_precision_recall_of_a_perfect_and_a_useless_ranking():
     assert perfect == pytest.approx(1.0)
     assert inverted < 0.5
     assert float(wrap(3 * math.pi)) == pytest.approx(-math.pi)
+
+
+def test_wilson_interval_of_all_and_none():
+    from brain.experiments import wilson_interval
+
+    low, high = wilson_interval(12, 12)
+    assert high == 1.0 and 0.75 < low < 0.76  # 12 of 12 still admits 76 %
+    low, high = wilson_interval(0, 20)
+    assert low == 0.0 and 0.16 < high < 0.17

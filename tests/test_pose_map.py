@@ -148,7 +148,9 @@ def test_the_navigator_reaches_a_goal_by_ground_truth_from_several_starts():
     goal_true = np.array([3000.0, 3000.0, math.pi / 2])
     arrived = 0
     for run, start in enumerate([(500, 500, 0.0), (1000, 3500, -math.pi / 2), (2000, 500, math.pi / 2)]):
-        navigator = PoseNavigator(model, rng=np.random.default_rng(run), epsilon=0.0)
+        # goal_match off: the synthetic appearances have other scales than pictures;
+        # this checks the filter and the plan, judged by the synthetic truth
+        navigator = PoseNavigator(model, rng=np.random.default_rng(run), epsilon=0.0, goal_match=None)
         navigator.set_goal_features(appearance(goal_true[None])[0])
         assert math.hypot(*(navigator.goal_pose[:2] - compose(to_map, goal_true)[:2])) < 400.0
         robot = _SyntheticRobot(start, appearance, seed=run)

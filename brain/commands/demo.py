@@ -21,7 +21,8 @@ def _progress(label: str, length: int):
 
 def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, methods: list[str],
                    test_world: str | None, clusters: str, method: str, pca: int, seed: int,
-                   dataset: Path | None = None, goal_tolerance: float = 0.0) -> dict:
+                   dataset: Path | None = None, goal_tolerance: float = 0.0,
+                   pose_options: dict | None = None) -> dict:
     """Train (unless ``dataset`` is given: reuse it), process, navigate every
     scenario ``runs`` times per planner in ``methods``; print the tables."""
     from brain.experiments import (
@@ -45,6 +46,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     from brain.session import RobotSession
     from memory.dataset import read_datasets
 
+    pose_options = dict(pose_options or {})
     out.mkdir(parents=True, exist_ok=True)
     model_folder = out / "model"
     timings = {}
@@ -110,7 +112,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
                     rng = np.random.default_rng(run_seed)
                     if planner in ("pose-map", "oracle"):
                         navigator = PoseNavigator(load_pose_model(model_folder), rng=rng,
-                                                  epsilon=config.navigation.epsilon)
+                                                  epsilon=config.navigation.epsilon, **pose_options)
                         if planner == "oracle":
                             return OracleNavigator(navigator, session.arena.body, w2m)
                         return navigator
@@ -143,8 +145,10 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     write_results_json(results, out / "results.json", summary)
     click.echo(table)
     for name, total in summary["totals"].items():
-        click.echo(f"all scenarios, {METHOD_LABELS.get(name, name)}: {100 * total['success_rate']:.0f}% success, "
-                   f"{100 * total['reached_rate']:.0f}% reached* ({total['runs']} runs)")
+        low, high = total["success_interval"]
+        click.echo(f"all scenarios, {METHOD_LABELS.get(name, name)}: {100 * total['success_rate']:.0f}% success "
+                   f"(95% interval {100 * low:.0f}-{100 * high:.0f}%), {100 * total['reached_rate']:.0f}% reached*, "
+                   f"{100 * total['false_reached_rate']:.0f}% falsely reached ({total['runs']} runs)")
     click.echo(f"trails: {len(trails)} pictures in {out / 'trails'}; results: {out / 'results.json'}")
     return summary
 
@@ -203,8 +207,10 @@ def benchmark():
               help="Also accept states this fraction farther from the goal picture than its own state.")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None,
               help="Also write the summary here (results.json is always written in --out).")
+@click.option("--pose-option", "pose_option_values", multiple=True, metavar="NAME=NUMBER",
+              help="A PoseNavigator setting for the pose-map and oracle rows, e.g. arrive_mm=300.")
 def navigation(config_path, out, steps, runs, seed, method, clusters, pca, epsilon, planners, world, test_world,
-               dataset, action_selection, repeat_unchanged, goal_tolerance, json_path):
+               dataset, action_selection, repeat_unchanged, goal_tolerance, json_path, pose_option_values):
     """The navigation experiment with every knob exposed; results also as JSON."""
     config = load_config(config_path)
     sim = {"seed": seed, **({"world": world} if world else {})}
@@ -212,6 +218,25 @@ def navigation(config_path, out, steps, runs, seed, method, clusters, pca, epsil
                                                         "repeat_unchanged": repeat_unchanged},
                                    processing={"method": method, "clusters": clusters, "pca": pca})
     summary = run_experiment(config, Path(out), steps, runs, list(planners), test_world, clusters, method, pca, seed,
-                             Path(dataset) if dataset else None, goal_tolerance)
+                             Path(dataset) if dataset else None, goal_tolerance, _pose_options(pose_option_values))
     if json_path:
         Path(json_path).write_text(json.dumps(summary, indent=2))
+
+
+def _pose_options(values) -> dict:
+    import inspect
+
+    from brain.learning.pose_navigator import PoseNavigator
+
+    known = set(inspect.signature(PoseNavigator.__init__).parameters) - {"self", "model", "rng", "epsilon", "planner"}
+    options = {}
+    for value in values:
+        name, _, number = value.partition("=")
+        if name not in known:
+            raise click.BadParameter(f"{name!r} is not a PoseNavigator setting ({', '.join(sorted(known))})",
+                                     param_hint="--pose-option")
+        try:
+            options[name] = int(number) if name in ("particles", "matches") else float(number)
+        except ValueError:
+            raise click.BadParameter(f"{value!r}: expected NAME=NUMBER", param_hint="--pose-option") from None
+    return options

@@ -154,7 +154,8 @@ class PoseNavigator:
                  place_sigma_mm: float = 250.0, place_sigma_deg: float = 15.0,
                  motion_fraction: float = 0.06, motion_floor_mm: float = 20.0, motion_floor_deg: float = 2.0,
                  resetting: float = 0.03, arrive_mm: float = 350.0, arrive_deg: float = 40.0,
-                 arrive_confidence: float = 0.6, goal_value: float = 100.0, discount: float = 0.95,
+                 arrive_confidence: float = 0.6, goal_match: float | None = 2.0,
+                 goal_value: float = 100.0, discount: float = 0.95,
                  learn: bool = True, learn_confidence: float = 0.5) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
@@ -174,6 +175,9 @@ class PoseNavigator:
         self.resetting = float(resetting)
         self.arrive = np.array([arrive_mm, math.radians(arrive_deg)])
         self.arrive_confidence = float(arrive_confidence)
+        self.goal_match = goal_match
+        self._goal_appearance: np.ndarray | None = None
+        self._last_weighted: np.ndarray | None = None
         self.learn = learn
         self.learn_confidence = float(learn_confidence)
         self._weighted = _weighted(model.appearances, model)
@@ -188,6 +192,7 @@ class PoseNavigator:
         self._pending_motion = np.zeros(3)
         self._pending_blocked = False
         self._reported: int | None = None
+        self._bumped: np.ndarray | None = None  # the typical motion of a drive that ended blocked
         self.last_outcome: str | None = None
 
     # ------------------------------------------------------------------ goal
@@ -205,12 +210,15 @@ class PoseNavigator:
                                 f"take it where the robot was trained")
         filter_ = ParticleFilter(256, np.random.default_rng(0))
         filter_.reset(poses, weights, 1.0, 1e-3)
-        return self.set_goal_pose(filter_.estimate(*self.place_sigma))
+        goals = self.set_goal_pose(filter_.estimate(*self.place_sigma))
+        self._goal_appearance = _weighted(np.asarray(appearance, dtype=np.float32)[None], self.model)[0]
+        return goals
 
     def set_goal_pose(self, pose) -> list[int]:
         """Aim at a map pose (x_mm, y_mm, theta_rad); plans at once. Returns the
         planning lattice's goal states."""
         self.goal_pose = np.asarray(pose, dtype=np.float64)
+        self._goal_appearance = None  # a goal given as a pose has no picture to compare with
         self._goals = self.planner_model.set_goal(self.goal_pose, *self.arrive)
         return self._goals.tolist()
 
@@ -241,6 +249,8 @@ class PoseNavigator:
             else:
                 motion = self._pending_motion
             self.filter.move(motion, self._motion_sigma(motion, self._pending_blocked))
+            if self._bumped is not None:
+                self.filter.weigh(self._bump_likelihood(self._bumped))
         self.filter.weigh(self._likelihood(poses, weights))
         self.filter.resample_if_needed()
         if self.resetting > 0:
@@ -249,6 +259,7 @@ class PoseNavigator:
         self._last_odom = odom
         self._pending_motion = np.zeros(3)
         self._pending_blocked = False
+        self._bumped = None
         pose = self.filter.estimate(*self.place_sigma)
         confidence = self.filter.mass_near(pose, 2 * self.place_sigma[0], math.radians(45.0))
         state = int(self.planner_model.states_of(pose[None])[0])
@@ -273,10 +284,16 @@ class PoseNavigator:
     @property
     def at_goal(self) -> bool:
         """The belief holds ``arrive_confidence`` of its mass within the arrival
-        tolerance of the goal pose."""
+        tolerance of the goal pose and, when the goal came as a picture, the
+        current picture is within ``goal_match`` (in same-spot scales) of it: a
+        belief that jumped onto a look-alike of the goal does not stop the robot."""
         if self._estimate is None or self.goal_pose is None:
             return False
-        return self.filter.mass_near(self.goal_pose, *self.arrive) >= self.arrive_confidence
+        if self.filter.mass_near(self.goal_pose, *self.arrive) < self.arrive_confidence:
+            return False
+        if self._goal_appearance is None or self.goal_match is None or self._last_weighted is None:
+            return True
+        return float(np.linalg.norm(self._last_weighted - self._goal_appearance)) <= self.goal_match
 
     # ------------------------------------------------------------------ acting
     def next_action(self) -> PoseChoice:
@@ -306,6 +323,8 @@ class PoseNavigator:
         else:
             self._reported = None
         self._pending_blocked = self._pending_blocked or blocked or action not in names
+        if blocked and action in names and math.hypot(*self.model.motions[names.index(action)][:2]) > 0:
+            self._bumped = np.nan_to_num(self.model.motions[names.index(action)])
         if (blocked and self.learn and action in names and self._selectable[names.index(action)]
                 and self._estimate.state >= 0 and self._estimate.confidence >= self.learn_confidence):
             self.planner_model.block(self._estimate.state, names.index(action))
@@ -317,6 +336,7 @@ class PoseNavigator:
         self._estimate = None
         self._last_odom = None
         self._reported = None
+        self._bumped = None
 
     # ------------------------------------------------------------------ internals
     def _matches(self, appearance: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -325,7 +345,9 @@ class PoseNavigator:
         if appearance.shape != (self.model.appearances.shape[1],):
             raise LearningError(f"an appearance of this model has {self.model.appearances.shape[1]} numbers, "
                                 f"not shape {appearance.shape}")
-        found, distances = nearest(_weighted(appearance[None], self.model), self._weighted, self.matches)
+        weighted = _weighted(appearance[None], self.model)
+        self._last_weighted = weighted[0]
+        found, distances = nearest(weighted, self._weighted, self.matches)
         d = distances[0].astype(np.float64)
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
         return self.model.poses[found[0]], weights, float(d[0])
@@ -336,6 +358,16 @@ class PoseNavigator:
         dth = wrap(particles[:, None, 2] - poses[None, :, 2])
         kernel = np.exp(-0.5 * (dxy / self.place_sigma[0]) ** 2 - 0.5 * (dth / self.place_sigma[1]) ** 2)
         return 1e-3 + kernel @ weights
+
+    def _bump_likelihood(self, motion: np.ndarray) -> np.ndarray:
+        """A drive that ended blocked happened where the way ahead is not known
+        free: particles with free space ahead lose most of their weight (a bump
+        sensor in Monte Carlo localization). The particles have already moved by
+        the odometry of the bump, so the way ahead is judged from where they were
+        sent to."""
+        ahead = compose(self.filter.poses, np.broadcast_to(0.5 * motion, self.filter.poses.shape))
+        free_ahead = self.planner_model.free.is_free(ahead)
+        return np.where(free_ahead, 0.2, 1.0)
 
     def _motion_sigma(self, motion: np.ndarray, blocked: bool) -> np.ndarray:
         length = math.hypot(motion[0], motion[1])
