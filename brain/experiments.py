@@ -47,6 +47,8 @@ class RunResult:
     reason: str
     final_error_mm: float
     trail: list = field(default_factory=list)  # true (x_mm, y_mm, theta_deg) along the run
+    localized: list = field(default_factory=list)  # per picture: the belief within 500 mm and 45 deg of the truth
+    goal_error: tuple | None = None  # (mm, deg) of the goal pose the navigator took from the goal picture
 
     @property
     def success(self) -> bool:
@@ -100,9 +102,11 @@ def train(session: RobotSession, steps: int, dataset: Path, progress: Callable[[
 
 
 def navigate_once(session: RobotSession, navigator_factory, scenario: str, start: str, goal: str,
-                  method: str, run: int, goal_tolerance: float = 0.0) -> RunResult:
+                  method: str, run: int, goal_tolerance: float = 0.0, map_to_world=None) -> RunResult:
     """One run: the robot is put at ``start``, shown a picture taken at ``goal``, and
-    navigates with a fresh navigator from ``navigator_factory()``."""
+    navigates with a fresh navigator from ``navigator_factory()``. With
+    ``map_to_world`` (a pose navigator's map frame in the world), every belief is
+    checked against the truth."""
     arena = session.arena
     places = arena.world.places
     goal_pose = (places[goal].x_mm, places[goal].y_mm, places[goal].theta_deg)
@@ -123,13 +127,19 @@ def navigate_once(session: RobotSession, navigator_factory, scenario: str, start
         return RunResult(scenario, start, goal, method, run, False, False, 0, 0.0, f"no plan: {exc}", error_mm)
     truth = arena.body.truth_log
     first = len(truth) if truth is not None else 0
-    behaviour = session.start_navigation(navigator)
+    tracked = TrackedNavigator(navigator, arena.body, map_to_world) if map_to_world is not None else navigator
+    goal_error = None
+    if map_to_world is not None and getattr(navigator, "goal_pose", None) is not None:
+        x, y, theta = compose(np.asarray(map_to_world, dtype=np.float64), navigator.goal_pose)
+        goal_error = tuple(round(v, 1) for v in pose_error((x, y, math.degrees(theta)), goal_pose))
+    behaviour = session.start_navigation(tracked)
     session.run_mode()
     trail = [tuple(p[1:]) for p in truth[first:]] if truth is not None else []
     error_mm, error_deg = pose_error(arena.body.true_pose, goal_pose)
     return RunResult(scenario, start, goal, method, run, behaviour.status is Status.SUCCESS,
                      error_mm <= AT_GOAL_MM and error_deg <= AT_GOAL_DEG, behaviour.actions_taken,
-                     behaviour.elapsed_s, behaviour.reason, error_mm, trail)
+                     behaviour.elapsed_s, behaviour.reason, error_mm, trail,
+                     list(getattr(tracked, "localized", [])), goal_error)
 
 
 def scenario_runs(world) -> list[tuple[str, str, str]]:
@@ -161,6 +171,35 @@ class OracleNavigator:
 
     def observe(self, image, odom_pose=None):
         return self.navigator.observe_true_pose(self._in_map(self.body.true_pose))
+
+    @property
+    def at_goal(self) -> bool:
+        return self.navigator.at_goal
+
+    def next_action(self):
+        return self.navigator.next_action()
+
+    def report(self, action: str, outcome: str) -> None:
+        self.navigator.report(action, outcome)
+
+
+class TrackedNavigator:
+    """The experimenter's notebook: passes everything to the navigator and, after
+    each picture, writes down whether the belief (carried into the world frame)
+    lies within 500 mm and 45 deg of where the robot truly is."""
+
+    def __init__(self, navigator, body, map_to_world) -> None:
+        self.navigator = navigator
+        self.body = body
+        self.map_to_world = np.asarray(map_to_world, dtype=np.float64)
+        self.localized: list[bool] = []
+
+    def observe(self, image, odom_pose=None):
+        estimate = self.navigator.observe(image, odom_pose)
+        x, y, theta = compose(self.map_to_world, np.asarray(estimate.pose, dtype=np.float64))
+        error_mm, error_deg = pose_error((x, y, math.degrees(theta)), self.body.true_pose)
+        self.localized.append(bool(error_mm <= AT_GOAL_MM and error_deg <= AT_GOAL_DEG))
+        return estimate
 
     @property
     def at_goal(self) -> bool:
@@ -272,11 +311,13 @@ def method_totals(results: list[RunResult]) -> dict:
         runs = [r for r in results if r.method == method]
         wins = [r for r in runs if r.success]
         false_reached = [r for r in runs if r.reached and not r.truly_at_goal]
+        beliefs = [ok for r in runs for ok in r.localized]
         totals[method] = {
             "runs": len(runs),
             "success_rate": len(wins) / len(runs),
             "success_interval": wilson_interval(len(wins), len(runs)),
             "false_reached_rate": len(false_reached) / len(runs),
+            "localized_rate": sum(beliefs) / len(beliefs) if beliefs else None,
             "reached_rate": sum(r.reached for r in runs) / len(runs),
             "mean_actions": sum(r.actions for r in wins) / len(wins) if wins else None,
             "mean_time_s": sum(r.time_s for r in wins) / len(wins) if wins else None,

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from brain.learning.map_quality import trajectory_error
-from brain.learning.pose_graph import compose, inverse, relative, wrap
+from brain.learning.pose_graph import compose, inverse, wrap
 from brain.learning.pose_map import MapInput, action_motions, build_pose_map, segments_of
 from brain.learning.pose_model import PoseModel
 from brain.learning.place_recognition import AppearanceSettings, same_spot_distance
@@ -188,3 +188,16 @@ def test_a_goal_picture_from_nowhere_the_robot_has_been_is_refused():
     navigator = PoseNavigator(model, rng=np.random.default_rng(0))
     with pytest.raises(Exception, match="matches no training picture"):
         navigator.set_goal_features(Appearance(seed=99)(np.array([[2000.0, 2000.0, 0.0]]))[0])
+
+
+def test_a_look_alike_goal_picture_gives_both_places_as_goal_hypotheses():
+    appearance = Appearance(seed=1)
+    a, b = np.array([1500.0, 1000.0, 0.0]), np.array([2500.0, 3000.0, 0.0])
+    appearance.look_alikes.append((a, b))
+    model, result, truth = _model([wander(1500, seed=8)], appearance)
+    to_map = inverse(_alignment(result.poses, truth))
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0))
+    navigator.set_goal_features(appearance(a[None])[0])
+    places = [compose(inverse(to_map), h) for h in navigator._hypotheses]
+    near = lambda target: any(math.hypot(*(p[:2] - target[:2])) < 500.0 for p in places)
+    assert len(places) >= 2 and near(a) and near(b)

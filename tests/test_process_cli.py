@@ -125,3 +125,31 @@ def test_a_corrupt_picture_stops_or_is_skipped(two_days, tmp_path):
     assert "pictures     29 (1 skipped)" in skipped.output
     # the steps into and out of the bad picture are gone
     assert "transitions  27 over" in skipped.output
+
+
+def test_process_builds_a_pose_map_and_map_show_draws_it(tmp_path):
+    from brain.commands.mapview import map_group
+    from brain.learning.model_store import load_pose_model
+
+    record_walk(tmp_path / "day1", 60, seed=1)
+    result = CliRunner().invoke(process, [str(tmp_path / "day1"), "-o", str(tmp_path / "model"),
+                                          "--clusters", "4"], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert "pose map" in result.output
+    model = load_pose_model(tmp_path / "model")
+    assert len(model.poses) == 60 and model.actions[:1] != []
+    shown = CliRunner().invoke(map_group, ["show", str(tmp_path / "model"), "-o", str(tmp_path / "map.png")],
+                               catch_exceptions=False)
+    assert shown.exit_code == 0, shown.output
+    assert "no ground truth" in shown.output
+    assert cv2.imread(str(tmp_path / "map.png")) is not None
+
+
+def test_process_without_the_pose_map_writes_none(tmp_path):
+    from brain.learning.model_store import has_pose_model
+
+    record_walk(tmp_path / "day1", 30, seed=2)
+    result = CliRunner().invoke(process, [str(tmp_path / "day1"), "-o", str(tmp_path / "model"),
+                                          "--clusters", "4", "--no-pose-map"], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert not has_pose_model(tmp_path / "model")

@@ -41,6 +41,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     from brain.learning.states import estimate_cluster_count
     from brain.processing import ProcessOptions, ProcessSummary, build_model
     from brain.learning.model_store import load_pose_model, save_model, save_pose_model
+    from brain.learning.pose_graph import inverse
     from brain.learning.pose_navigator import PoseNavigator
     from brain.processing import build_pose_model
     from brain.session import RobotSession
@@ -119,8 +120,9 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
                     options = {**config.navigator_options(), "planner": planner}
                     return Navigator.load(model_folder, rng=rng, **options)
 
+                tracked = inverse(w2m) if (w2m is not None and nav_method == "pose-map") else None
                 results.append(navigate_once(session, factory, scenario, start, goal, nav_method, run,
-                                             goal_tolerance))
+                                             goal_tolerance, tracked))
                 bar.update(1)
         world = session.arena.world
     timings["navigate_s"] = time.perf_counter() - began
@@ -148,7 +150,9 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         low, high = total["success_interval"]
         click.echo(f"all scenarios, {METHOD_LABELS.get(name, name)}: {100 * total['success_rate']:.0f}% success "
                    f"(95% interval {100 * low:.0f}-{100 * high:.0f}%), {100 * total['reached_rate']:.0f}% reached*, "
-                   f"{100 * total['false_reached_rate']:.0f}% falsely reached ({total['runs']} runs)")
+                   f"{100 * total['false_reached_rate']:.0f}% falsely reached ({total['runs']} runs)"
+                   + (f"; belief within 500 mm and 45 deg of the truth at {100 * total['localized_rate']:.0f}% "
+                      f"of pictures" if total.get("localized_rate") is not None else ""))
     click.echo(f"trails: {len(trails)} pictures in {out / 'trails'}; results: {out / 'results.json'}")
     return summary
 
@@ -178,7 +182,7 @@ def demo(config_path, out, steps, runs, seed):
     """Train, process and navigate the thesis's three scenarios on the simulator."""
     config = load_config(config_path)
     config = config.with_overrides(sim={"seed": seed}, navigation={"max_time_s": 500.0, "max_actions": 200})
-    run_experiment(config, Path(out), steps, runs, ["value-iteration", "random"], None,
+    run_experiment(config, Path(out), steps, runs, ["pose-map", "value-iteration", "random", "oracle"], None,
                    config.processing.clusters, config.processing.method, config.processing.pca, seed)
 
 
@@ -236,7 +240,7 @@ def _pose_options(values) -> dict:
             raise click.BadParameter(f"{name!r} is not a PoseNavigator setting ({', '.join(sorted(known))})",
                                      param_hint="--pose-option")
         try:
-            options[name] = int(number) if name in ("particles", "matches") else float(number)
+            options[name] = int(number) if name in ("particles", "matches", "goal_hypotheses") else float(number)
         except ValueError:
             raise click.BadParameter(f"{value!r}: expected NAME=NUMBER", param_hint="--pose-option") from None
     return options

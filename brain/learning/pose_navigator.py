@@ -22,9 +22,15 @@ particles are drawn afresh from the matches at every step so that a wrong belief
 recovers (sensor resetting, Lenser & Veloso 2000).
 
 Planning is value iteration over a fine lattice of poses (``pose_planner``); the
-action is chosen on the belief (QMDP: every particle's action values, weighed by
-the particle), epsilon-greedily. A move that ended blocked is learned at once:
-that lattice pose's action leads nowhere, and the plan is solved again.
+action is the believed pose's best (or, with ``qmdp``, the best over every
+particle's action values weighed by the particle), epsilon-greedily. A move that
+ended blocked is learned at once: that lattice pose's action leads nowhere, and
+the plan is solved again.
+
+The goal comes as a picture; one picture may stand for several places (a wall
+seen from close by looks alike all along it), so the navigator keeps a short
+list of goal places and moves on to the next when it stands at one and sees
+something other than the goal picture.
 """
 
 from __future__ import annotations
@@ -145,8 +151,13 @@ class PoseNavigator:
     training picture's pose the robot may stand; ``motion_fraction`` and
     ``motion_floor_mm`` / ``motion_floor_deg``: odometry noise of one action;
     ``resetting``: share of particles drawn afresh from the matches each step;
-    ``arrive_mm`` / ``arrive_deg`` / ``arrive_confidence``: when the goal counts
-    as reached; the rest as in ``Navigator``.
+    ``arrive_mm`` / ``arrive_deg`` / ``arrive_confidence``: when a goal pose
+    counts as reached (``picture_arrive_deg`` for a goal picture, whose own match
+    then judges the heading); ``goal_match``: how close (in same-spot scales) the
+    picture must be to the goal picture; ``goal_hypotheses``: goal places one
+    goal picture may stand for; ``goal_sharpness``: how much more PHOG is
+    trusted when placing one picture alone; ``qmdp``: choose on the whole belief
+    instead of the believed pose; the rest as in ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -154,7 +165,10 @@ class PoseNavigator:
                  place_sigma_mm: float = 250.0, place_sigma_deg: float = 15.0,
                  motion_fraction: float = 0.06, motion_floor_mm: float = 20.0, motion_floor_deg: float = 2.0,
                  resetting: float = 0.03, arrive_mm: float = 350.0, arrive_deg: float = 40.0,
-                 arrive_confidence: float = 0.6, goal_match: float | None = 2.0,
+                 picture_arrive_deg: float = 60.0,
+                 arrive_confidence: float = 0.6, goal_match: float | None = 3.0, goal_hypotheses: int = 4,
+                 goal_sharpness: float = 4.0,
+                 qmdp: bool = False,
                  goal_value: float = 100.0, discount: float = 0.95,
                  learn: bool = True, learn_confidence: float = 0.5) -> None:
         if planner not in PLANNERS:
@@ -173,9 +187,18 @@ class PoseNavigator:
         self.motion_fraction = float(motion_fraction)
         self.motion_floor = np.array([motion_floor_mm, math.radians(motion_floor_deg)])
         self.resetting = float(resetting)
-        self.arrive = np.array([arrive_mm, math.radians(arrive_deg)])
+        self.arrive_pose = np.array([arrive_mm, math.radians(arrive_deg)])
+        self.arrive_picture = np.array([arrive_mm, math.radians(picture_arrive_deg)])
+        self.arrive = self.arrive_pose
         self.arrive_confidence = float(arrive_confidence)
         self.goal_match = goal_match
+        self.goal_hypotheses = int(goal_hypotheses)
+        self.goal_sharpness = float(goal_sharpness)
+        self._goal_weighted: np.ndarray | None = None
+        self._hypotheses: list[np.ndarray] = []
+        self._hypothesis = 0
+        self._misses = 0
+        self.qmdp = bool(qmdp)
         self._goal_appearance: np.ndarray | None = None
         self._last_weighted: np.ndarray | None = None
         self.learn = learn
@@ -204,23 +227,60 @@ class PoseNavigator:
         return self.set_goal_features(self.describe(image))
 
     def set_goal_features(self, appearance: np.ndarray, tolerance: float = 0.0) -> list[int]:
-        poses, weights, best = self._matches(appearance)
+        """Aim at where the goal picture was taken. One picture is often ambiguous
+        (a far wall changes little over a step; two walls may look alike), so its
+        matches give up to ``goal_hypotheses`` places, the most likely first;
+        when the robot believes it stands at one but its picture does not match
+        the goal picture, it drops that place and aims at the next."""
+        poses, weights, best = self._matches(appearance, count=2 * self.matches)
         if best > 4.0:
             raise LearningError(f"the goal picture matches no training picture well (best distance {best:.2f}); "
                                 f"take it where the robot was trained")
-        filter_ = ParticleFilter(256, np.random.default_rng(0))
-        filter_.reset(poses, weights, 1.0, 1e-3)
-        goals = self.set_goal_pose(filter_.estimate(*self.place_sigma))
+        sharp_poses, sharp_weights, _ = self._matches(appearance, count=2 * self.matches, sharpen=True)
+        first = _modes(sharp_poses, sharp_weights, self.place_sigma, 1)[0]
+        others = [m for m in _modes(poses, weights, self.place_sigma, self.goal_hypotheses)
+                  if not (math.hypot(m[0] - first[0], m[1] - first[1]) <= 2 * self.place_sigma[0]
+                          and abs(float(wrap(m[2] - first[2]))) <= 2 * self.place_sigma[1])]
+        self._hypotheses = [first] + others[:self.goal_hypotheses - 1]
+        # A goal place's heading comes from pictures taken near it, often tens of
+        # degrees off; the goal picture itself judges the heading at arrival.
+        self.arrive = self.arrive_picture
+        self._hypothesis = 0
+        self._misses = 0
+        goals = self._aim(self._hypotheses[0])
         self._goal_appearance = _weighted(np.asarray(appearance, dtype=np.float32)[None], self.model)[0]
         return goals
 
     def set_goal_pose(self, pose) -> list[int]:
         """Aim at a map pose (x_mm, y_mm, theta_rad); plans at once. Returns the
         planning lattice's goal states."""
-        self.goal_pose = np.asarray(pose, dtype=np.float64)
         self._goal_appearance = None  # a goal given as a pose has no picture to compare with
+        self.arrive = self.arrive_pose
+        self._hypotheses = [np.asarray(pose, dtype=np.float64)]
+        self._hypothesis = 0
+        return self._aim(self._hypotheses[0])
+
+    def _aim(self, pose) -> list[int]:
+        self.goal_pose = np.asarray(pose, dtype=np.float64)
         self._goals = self.planner_model.set_goal(self.goal_pose, *self.arrive)
         return self._goals.tolist()
+
+    def _next_hypothesis_if_wrong(self) -> None:
+        """At the believed goal with a picture unlike the goal picture twice in a
+        row: that goal place was a look-alike; aim at the next one."""
+        if self._goal_appearance is None or self.goal_match is None or len(self._hypotheses) < 2:
+            return
+        if self.filter.mass_near(self.goal_pose, *self.arrive) < self.arrive_confidence or self._picture_matches_goal():
+            self._misses = 0
+            return
+        self._misses += 1
+        if self._misses >= 2:
+            self._misses = 0
+            self._hypothesis = (self._hypothesis + 1) % len(self._hypotheses)
+            self._aim(self._hypotheses[self._hypothesis])
+
+    def _picture_matches_goal(self) -> bool:
+        return float(np.linalg.norm(self._last_weighted - self._goal_appearance)) <= self.goal_match
 
     @property
     def goal_states(self) -> list[int]:
@@ -265,6 +325,8 @@ class PoseNavigator:
         state = int(self.planner_model.states_of(pose[None])[0])
         self._reported = None
         self._estimate = PoseEstimate(tuple(float(v) for v in pose), confidence, state, best)
+        if self._goals is not None:
+            self._next_hypothesis_if_wrong()
         return self._estimate
 
     def observe_true_pose(self, pose) -> PoseEstimate:
@@ -293,7 +355,7 @@ class PoseNavigator:
             return False
         if self._goal_appearance is None or self.goal_match is None or self._last_weighted is None:
             return True
-        return float(np.linalg.norm(self._last_weighted - self._goal_appearance)) <= self.goal_match
+        return self._picture_matches_goal()
 
     # ------------------------------------------------------------------ acting
     def next_action(self) -> PoseChoice:
@@ -339,15 +401,26 @@ class PoseNavigator:
         self._bumped = None
 
     # ------------------------------------------------------------------ internals
-    def _matches(self, appearance: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    def _matches(self, appearance: np.ndarray, count: int | None = None,
+                 sharpen: bool = False) -> tuple[np.ndarray, np.ndarray, float]:
         """Poses of the nearest training appearances, their weights, the best distance."""
         appearance = np.asarray(appearance, dtype=np.float32)
         if appearance.shape != (self.model.appearances.shape[1],):
             raise LearningError(f"an appearance of this model has {self.model.appearances.shape[1]} numbers, "
                                 f"not shape {appearance.shape}")
+        if sharpen:
+            # One picture alone (a goal): trust its best matches more, PHOG above all
+            # (measured: the right place first 70 % of the time against 60 %).
+            if self._goal_weighted is None:
+                self._goal_weighted = _weighted(self.model.appearances, self.model, self.goal_sharpness)
+            found, distances = nearest(_weighted(appearance[None], self.model, self.goal_sharpness),
+                                       self._goal_weighted, count or self.matches)
+            d = distances[0].astype(np.float64)
+            weights = np.exp(-0.5 * (d ** 2 - d.min() ** 2)) + 1e-12
+            return self.model.poses[found[0]], weights, float(d[0])
         weighted = _weighted(appearance[None], self.model)
         self._last_weighted = weighted[0]
-        found, distances = nearest(weighted, self._weighted, self.matches)
+        found, distances = nearest(weighted, self._weighted, count or self.matches)
         d = distances[0].astype(np.float64)
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
         return self.model.poses[found[0]], weights, float(d[0])
@@ -377,8 +450,14 @@ class PoseNavigator:
         return sigma * (3.0 if blocked else 1.0)
 
     def _belief_q_row(self) -> np.ndarray:
-        """QMDP: the particles' action values, weighed by the particles."""
+        """The action values of the believed pose or, with ``qmdp``, the
+        particles' action values weighed by the particles."""
         self._require_goal()
+        if not self.qmdp:
+            state = self._estimate.state
+            if state < 0:
+                return np.full(len(self.model.actions), -np.inf)
+            return self.planner_model.q(np.array([state]))[0]
         states = self.planner_model.states_of(self.filter.poses)
         known = states >= 0
         if not known.any():
@@ -392,10 +471,40 @@ class PoseNavigator:
             raise LearningError("set a goal (picture or pose) before navigating")
 
 
-def _weighted(appearances: np.ndarray, model: PoseModel) -> np.ndarray:
+def _modes(poses: np.ndarray, weights: np.ndarray, sigma: np.ndarray, count: int) -> list[np.ndarray]:
+    """Up to ``count`` places where weighted match poses gather, the heaviest
+    first; a place needs 3 % of the heaviest's weight."""
+    remaining = weights.astype(np.float64).copy()
+    modes: list[np.ndarray] = []
+    first = None
+    for _ in range(count):
+        if remaining.sum() <= 0:
+            break
+        support = np.array([remaining[(np.hypot(poses[:, 0] - p[0], poses[:, 1] - p[1]) <= sigma[0]) &
+                                      (np.abs(wrap(poses[:, 2] - p[2])) <= sigma[1])].sum() for p in poses])
+        centre = poses[int(np.argmax(support))]
+        near = (np.hypot(poses[:, 0] - centre[0], poses[:, 1] - centre[1]) <= sigma[0]) & \
+               (np.abs(wrap(poses[:, 2] - centre[2])) <= sigma[1]) & (remaining > 0)
+        mass = remaining[near].sum()
+        if first is None:
+            first = mass
+        elif mass < 0.03 * first:
+            break
+        w = remaining[near]
+        p = poses[near]
+        heading = math.atan2(float(np.sum(w * np.sin(p[:, 2]))), float(np.sum(w * np.cos(p[:, 2]))))
+        modes.append(np.array([np.sum(w * p[:, 0]) / mass, np.sum(w * p[:, 1]) / mass, heading]))
+        apart = (np.hypot(poses[:, 0] - centre[0], poses[:, 1] - centre[1]) <= 2 * sigma[0]) & \
+                (np.abs(wrap(poses[:, 2] - centre[2])) <= 2 * sigma[1])
+        remaining[apart] = 0.0
+    return modes
+
+
+def _weighted(appearances: np.ndarray, model: PoseModel, phog_sharpness: float = 1.0) -> np.ndarray:
     """Appearances with each half divided by its same-spot scale: one distance
     then weighs PHOG and thumbnail by how much each varies at one spot."""
     length = model.appearance.phog.descriptor_length
     phog_scale, thumbnail_scale = model.match_scales
+    phog_scale /= phog_sharpness
     return np.ascontiguousarray(np.hstack([appearances[:, :length] / phog_scale,
                                            appearances[:, length:] / thumbnail_scale]), dtype=np.float32)
