@@ -75,14 +75,16 @@ def phog_part(appearances: np.ndarray, settings: AppearanceSettings) -> np.ndarr
 
 
 def nearest(queries: np.ndarray, references: np.ndarray, k: int, block: int = 2048,
-            exclude=None) -> tuple[np.ndarray, np.ndarray]:
+            exclude=None, reference_sq: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(indices, distances), each (Q, k), of the k references nearest to every
     query, nearest first. ``exclude(rows, distances)`` may set distances of
-    pairs that must not match to inf in place (rows: the block's query indices)."""
+    pairs that must not match to inf in place (rows: the block's query indices).
+    ``reference_sq``: the references' squared norms, if the caller keeps them."""
     queries = np.asarray(queries, dtype=np.float32)
     references = np.asarray(references, dtype=np.float32)
     k = min(k, len(references))
-    reference_sq = np.sum(references ** 2, axis=1)
+    if reference_sq is None:
+        reference_sq = np.einsum("ij,ij->i", references, references)
     indices = np.zeros((len(queries), k), dtype=np.int64)
     distances = np.zeros((len(queries), k), dtype=np.float32)
     for start in range(0, len(queries), block):

@@ -153,7 +153,8 @@ def candidate_matches(data: MapInput, settings: MapSettings) -> tuple[np.ndarray
                (np.abs(rows[:, None] - index[None, :]) <= settings.exclude_steps)
         squared[near] = np.inf
 
-    found, distances = nearest(data.appearances, data.appearances, settings.neighbours + 1, exclude=exclude)
+    found, distances = nearest(data.appearances, data.appearances, settings.neighbours + 1, exclude=exclude,
+                               block=512)
     i = np.repeat(index, found.shape[1])
     j = found.ravel()
     d = distances.ravel()

@@ -204,6 +204,7 @@ class PoseNavigator:
         self.learn = learn
         self.learn_confidence = float(learn_confidence)
         self._weighted = _weighted(model.appearances, model)
+        self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
         self._selectable = np.array([a not in model.enforced_actions for a in model.actions])
         cell_mm, headings = lattice_for(model.motions)
         self.planner_model = LatticePlanner(FreeSpace(model.poses, [model.paths()], cell_mm), model.motions,
@@ -420,7 +421,7 @@ class PoseNavigator:
             return self.model.poses[found[0]], weights, float(d[0])
         weighted = _weighted(appearance[None], self.model)
         self._last_weighted = weighted[0]
-        found, distances = nearest(weighted, self._weighted, count or self.matches)
+        found, distances = nearest(weighted, self._weighted, count or self.matches, reference_sq=self._weighted_sq)
         d = distances[0].astype(np.float64)
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
         return self.model.poses[found[0]], weights, float(d[0])
