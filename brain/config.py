@@ -67,7 +67,8 @@ class ProcessingConfig:
 @dataclass(frozen=True)
 class NavigationConfig:
     model: str = "robot-brain-data/models/current"
-    planner: str = "value-iteration"  # or "prioritized-sweeping", "policy-iteration", "random"
+    navigator: str = "pose-map"  # or "clusters": the thesis's cluster states and Bayes filter
+    planner: str = "value-iteration"  # or "prioritized-sweeping", "policy-iteration" (clusters only), "random"
     epsilon: float = 0.1  # the thesis's experiments (0.25 in its section 4.3)
     discount: float = 0.9
     max_actions: int = 100  # give up after this many actions
@@ -121,6 +122,7 @@ _POSITIVE = {
 _CHOICES = {
     "method": ("neural-gas", "kmeans"),
     "planner": ("value-iteration", "prioritized-sweeping", "policy-iteration", "random"),
+    "navigator": ("pose-map", "clusters"),
     "action_selection": ("belief", "most-probable"),
 }
 

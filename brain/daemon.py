@@ -80,15 +80,12 @@ class BrainDaemon:
             self._teleop = session.start_teleop(record=True, dataset=request.get("dataset"))
             return {"mode": "teleop", "recording": True, "dataset": str(session.recorder.folder)}
         if name == "navigate":
-            from brain.learning.navigator import Navigator
+            from brain.navigators import open_navigator
             from memory.dataset import load_picture
 
             goal = load_picture(request["goal"])
             model = request.get("model") or self.config.navigation.model
-            options = self.config.navigator_options()
-            if request.get("planner"):
-                options["planner"] = request["planner"]
-            navigator = Navigator.load(model, **options)
+            navigator = open_navigator(self.config, model, request.get("planner"))
             navigator.set_goal_picture(goal)
             session.start_navigation(navigator)
             return {"mode": "testing", "goal": request["goal"], "model": str(model)}

@@ -8,8 +8,12 @@ from one day's run into another's, nor over a picture left out as bad or a gap i
 the sequence numbers left by a crash). Enforced actions ("obstacle") are counted
 like chosen ones; the navigator just never chooses them.
 
-``build_model`` is plain synchronous work with a progress callback, so the CLI
-shows progress bars and the brain daemon can run it off its loop and poll.
+``build_pose_model`` is the other learner over the same datasets: appearances
+(PHOG and a thumbnail, cached), odometry segments and the relaxed pose map
+(``brain.learning.pose_map``) that the pose navigator localizes and plans on.
+
+Both are plain synchronous work with a progress callback, so the CLI shows
+progress bars and the brain daemon can run them off its loop and poll.
 """
 
 from __future__ import annotations

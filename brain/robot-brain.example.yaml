@@ -39,7 +39,8 @@ processing:
 
 navigation:
   model: robot-brain-data/models/current
-  planner: value-iteration     # prioritized-sweeping, policy-iteration, or random (random search baseline)
+  navigator: pose-map          # pose-map: odometry + vision on the pose map; clusters: the thesis's cluster states
+  planner: value-iteration     # prioritized-sweeping, policy-iteration (clusters only), or random (random search baseline)
   epsilon: 0.1                 # chance of a random action (the thesis: 0.1 in experiments)
   discount: 0.9
   max_actions: 100             # give up after this many actions...

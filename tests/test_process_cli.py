@@ -153,3 +153,23 @@ def test_process_without_the_pose_map_writes_none(tmp_path):
                                           "--clusters", "4", "--no-pose-map"], catch_exceptions=False)
     assert result.exit_code == 0, result.output
     assert not has_pose_model(tmp_path / "model")
+
+
+def test_the_config_chooses_the_navigator(tmp_path):
+    from brain.config import BrainConfig, ConfigError
+    from brain.learning.pose_navigator import PoseNavigator
+    from brain.navigators import open_navigator
+
+    record_walk(tmp_path / "day1", 40, seed=3)
+    CliRunner().invoke(process, [str(tmp_path / "day1"), "-o", str(tmp_path / "both"), "--clusters", "4"],
+                       catch_exceptions=False)
+    CliRunner().invoke(process, [str(tmp_path / "day1"), "-o", str(tmp_path / "clusters-only"), "--clusters", "4",
+                                 "--no-pose-map"], catch_exceptions=False)
+    config = BrainConfig()
+    assert isinstance(open_navigator(config, tmp_path / "both"), PoseNavigator)
+    assert isinstance(open_navigator(config.with_overrides(navigation={"navigator": "clusters"}),
+                                     tmp_path / "clusters-only"), Navigator)
+    with pytest.raises(LearningError, match="no pose map"):
+        open_navigator(config, tmp_path / "clusters-only")
+    with pytest.raises(ConfigError, match="clusters"):
+        open_navigator(config, tmp_path / "both", planner="policy-iteration")

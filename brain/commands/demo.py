@@ -37,12 +37,11 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         write_results_json,
         write_trails,
     )
-    from brain.learning.navigator import Navigator
     from brain.learning.states import estimate_cluster_count
     from brain.processing import ProcessOptions, ProcessSummary, build_model
-    from brain.learning.model_store import load_pose_model, save_model, save_pose_model
+    from brain.learning.model_store import save_model, save_pose_model
     from brain.learning.pose_graph import inverse
-    from brain.learning.pose_navigator import PoseNavigator
+    from brain.navigators import open_navigator
     from brain.processing import build_pose_model
     from brain.session import RobotSession
     from memory.dataset import read_datasets
@@ -112,13 +111,13 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
                 def factory(planner=nav_method, run_seed=seed * 1000 + index):
                     rng = np.random.default_rng(run_seed)
                     if planner in ("pose-map", "oracle"):
-                        navigator = PoseNavigator(load_pose_model(model_folder), rng=rng,
-                                                  epsilon=config.navigation.epsilon, **pose_options)
+                        pose_config = config.with_overrides(navigation={"navigator": "pose-map"})
+                        navigator = open_navigator(pose_config, model_folder, "value-iteration", rng, **pose_options)
                         if planner == "oracle":
                             return OracleNavigator(navigator, session.arena.body, w2m)
                         return navigator
-                    options = {**config.navigator_options(), "planner": planner}
-                    return Navigator.load(model_folder, rng=rng, **options)
+                    cluster_config = config.with_overrides(navigation={"navigator": "clusters"})
+                    return open_navigator(cluster_config, model_folder, planner, rng)
 
                 tracked = inverse(w2m) if (w2m is not None and nav_method == "pose-map") else None
                 results.append(navigate_once(session, factory, scenario, start, goal, nav_method, run,

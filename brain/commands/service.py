@@ -143,14 +143,11 @@ def navigate(config_path, socket_path, standalone, goal, goal_now, model, planne
             request["planner"] = planner
         click.echo(f"navigation started: {json.dumps(_ask_daemon(config, socket_path, request))}")
         return
-    from brain.learning.navigator import Navigator
+    from brain.navigators import open_navigator
     from brain.session import RobotSession
     from memory.dataset import load_picture
 
-    options = config.navigator_options()
-    if planner:
-        options["planner"] = planner
-    navigator = Navigator.load(model or config.navigation.model, **options)
+    navigator = open_navigator(config, model, planner)
     with RobotSession(config) as session:
         navigator.set_goal_picture(session.take_picture() if goal_now else load_picture(goal))
         behaviour = session.start_navigation(navigator)

@@ -157,7 +157,8 @@ class PoseNavigator:
     picture must be to the goal picture; ``goal_hypotheses``: goal places one
     goal picture may stand for; ``goal_sharpness``: how much more PHOG is
     trusted when placing one picture alone; ``qmdp``: choose on the whole belief
-    instead of the believed pose; the rest as in ``Navigator``.
+    instead of the believed pose; ``learn``: bumps block the plan (when the belief
+    holds ``learn_confidence`` near its pose); the rest as in ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -166,7 +167,7 @@ class PoseNavigator:
                  motion_fraction: float = 0.06, motion_floor_mm: float = 20.0, motion_floor_deg: float = 2.0,
                  resetting: float = 0.03, arrive_mm: float = 350.0, arrive_deg: float = 40.0,
                  picture_arrive_deg: float = 60.0,
-                 arrive_confidence: float = 0.6, goal_match: float | None = 3.0, goal_hypotheses: int = 4,
+                 arrive_confidence: float = 0.6, goal_match: float | None = 2.5, goal_hypotheses: int = 4,
                  goal_sharpness: float = 4.0,
                  qmdp: bool = False,
                  goal_value: float = 100.0, discount: float = 0.95,
