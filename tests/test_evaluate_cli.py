@@ -98,3 +98,25 @@ def test_a_saved_model_is_scored_with_its_own_states(dataset, tmp_path):
     assert result.exit_code == 0, result.output
     assert "total weighted success rate 100.00%" in result.output
     assert "(18 pictures, 3 of 3 states used)" in result.output
+
+
+def test_place_recognition_precision_recall_and_its_curve(dataset, tmp_path):
+    result = CliRunner().invoke(evaluate, ["places", str(dataset), "-o", str(tmp_path / "pr.png")],
+                                catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    auc = {line.split(" AUC ")[0].strip(): float(line.split(" AUC ")[1].split()[0])
+           for line in result.output.splitlines() if " AUC " in line}
+    assert auc["PHOG alone"] > 0.9  # the stripes' angles tell the places apart
+    assert 0.0 < auc["appearance (PHOG + thumbnail)"] <= 1.0
+    assert cv2.imread(str(tmp_path / "pr.png")) is not None
+
+
+def test_precision_recall_needs_two_places(tmp_path):
+    folder = tmp_path / "one-place"
+    rng = np.random.default_rng(1)
+    with DatasetWriter(folder) as writer:
+        labels = {writer.record(striped_picture(0.0, rng), float(i), (0.0, 0.0, 0.0), "forward", "done").picture: "door"
+                  for i in range(4)}
+    write_labels(folder, labels)
+    result = CliRunner().invoke(evaluate, ["places", str(folder)])
+    assert result.exit_code != 0 and "at least two places" in str(result.exception or result.output)

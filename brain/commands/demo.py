@@ -27,8 +27,6 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     scenario ``runs`` times per planner in ``methods``; print the tables."""
     from brain.experiments import (
         OracleNavigator,
-        describe_pose_map,
-        world_to_map,
         navigate_once,
         METHOD_LABELS,
         method_totals,
@@ -38,6 +36,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         write_trails,
     )
     from brain.learning.states import estimate_cluster_count
+    from brain.map_report import describe_pose_map, world_to_map
     from brain.processing import ProcessOptions, ProcessSummary, build_model
     from brain.learning.model_store import save_model, save_pose_model
     from brain.learning.pose_graph import inverse

@@ -191,3 +191,66 @@ def _write_png(path: Path, image: np.ndarray) -> None:
         raise click.ClickException(f"{path}: folder {path.parent} does not exist; create it or choose another -o")
     if not cv2.imwrite(str(path), image):
         raise click.ClickException(f"{path}: cannot write the montage; use a .png name in a writable folder")
+
+
+@evaluate.command("places")
+@click.argument("dataset", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("--labels", "labels_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help=f"picture,label CSV [default: DATASET/{LABELS_FILE}].")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the precision-recall curve here (.png).")
+@click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Feature cache folder [default: none].")
+@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Feature extraction processes.")
+@click.option("--on-bad", type=click.Choice(["stop", "skip"]), default="stop", show_default=True,
+              help="A missing or corrupt picture stops the command, or is reported and left out.")
+def places(dataset, labels_path, output, cache_dir, workers, on_bad) -> None:
+    """Place recognition precision-recall on labelled places: every pair of
+    labelled pictures ranked by appearance distance (the pose map's PHOG +
+    thumbnail, and PHOG alone), a pair correct when both show the same place."""
+    from brain.learning.map_quality import precision_recall
+    from brain.learning.place_recognition import AppearanceSettings
+
+    labels_path = labels_path or dataset / LABELS_FILE
+    labels = read_labels(labels_path)
+    if len(set(labels.values())) < 2:
+        raise LearningError(f"{labels_path}: precision-recall needs pictures of at least two places")
+    paths = [labels_path.parent / picture for picture in labels]
+    settings = AppearanceSettings()
+
+    def report(message: str) -> None:
+        click.echo(f"warning: {message}", err=True)
+
+    appearances, kept = _extract(paths, settings, cache_dir, workers, on_bad, report)
+    place = np.array(list(labels.values()))[kept]
+    first, second = np.triu_indices(len(kept), k=1)
+    correct = place[first] == place[second]
+    curves = {}
+    split = settings.phog.descriptor_length
+    for name, vectors in (("appearance (PHOG + thumbnail)", appearances), ("PHOG alone", appearances[:, :split])):
+        distances = np.linalg.norm(vectors[first] - vectors[second], axis=1)
+        _, precision, recall, auc = precision_recall(distances, correct)
+        curves[name] = (precision, recall, auc)
+        click.echo(f"{name:32s} AUC {auc:.3f}  ({len(kept)} pictures, {int(correct.sum())} same-place pairs "
+                   f"of {len(correct)})")
+    if output is not None:
+        _write_png(output, draw_precision_recall(curves))
+        click.echo(f"wrote {output}")
+
+
+def draw_precision_recall(curves: dict, size_px: int = 480) -> np.ndarray:
+    """Precision (up) against recall (right), one coloured curve per entry."""
+    margin = 50
+    image = np.full((size_px, size_px, 3), 255, dtype=np.uint8)
+    inner = size_px - 2 * margin
+    cv2.rectangle(image, (margin, margin), (margin + inner, margin + inner), (0, 0, 0), 1)
+    colours = [(200, 90, 20), (40, 140, 40), (40, 40, 200)]
+    for index, (name, (precision, recall, auc)) in enumerate(curves.items()):
+        step = max(1, len(recall) // 2000)
+        points = np.column_stack([margin + recall[::step] * inner, margin + (1.0 - precision[::step]) * inner])
+        cv2.polylines(image, [points.astype(np.int32).reshape(-1, 1, 2)], False, colours[index % 3], 2, cv2.LINE_AA)
+        cv2.putText(image, f"{name}: AUC {auc:.3f}", (margin + 8, margin + 20 + 18 * index),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.45, colours[index % 3], 1, cv2.LINE_AA)
+    cv2.putText(image, "recall", (size_px // 2 - 20, size_px - 15), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1)
+    cv2.putText(image, "precision", (5, margin - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1)
+    return image

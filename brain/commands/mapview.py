@@ -18,7 +18,7 @@ import click
 import cv2
 import numpy as np
 
-from brain.experiments import map_truth
+from brain.map_report import map_truth
 from brain.learning.errors import LearningError
 from brain.learning.map_quality import align_rigid, trajectory_error
 from brain.learning.model_store import load_pose_model

@@ -18,7 +18,7 @@ from typing import Callable, Iterator
 
 import click
 
-from brain.experiments import describe_pose_map
+from brain.map_report import describe_pose_map
 from brain.learning.model_store import save_model, save_pose_model
 from brain.learning.states import METHODS
 from brain.processing import ProcessOptions, ProcessSummary, build_model, build_pose_model

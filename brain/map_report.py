@@ -1,0 +1,65 @@
+"""The pose map against ground truth: where the simulator says the pictures were
+really taken (``truth.csv`` beside each dataset), and the figures SLAM benchmarks
+report. For the experimenter and for people: nothing in the brain reads truth."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from brain.learning.map_quality import align_rigid
+from brain.learning.pose_graph import inverse
+
+
+def map_truth(model) -> tuple[np.ndarray, np.ndarray] | None:
+    """The true poses (N, 3) [mm, mm, rad] of a pose model's pictures, from the
+    truth.csv files the simulator wrote beside each dataset, and the mask of the
+    pictures found there; None if no dataset has one."""
+    truths: dict[str, tuple[float, float, float]] = {}
+    for folder in {str(Path(p).parent.parent) for p in model.pictures}:
+        path = Path(folder) / "truth.csv"
+        if not path.is_file():
+            continue
+        with open(path, newline="") as handle:
+            for row in csv.DictReader(handle):
+                truths[str(Path(folder) / row["picture"])] = (
+                    float(row["true_x_mm"]), float(row["true_y_mm"]), math.radians(float(row["true_theta_deg"])))
+    if not truths:
+        return None
+    found = np.array([p in truths for p in model.pictures])
+    poses = np.array([truths.get(p, (np.nan, np.nan, np.nan)) for p in model.pictures])
+    return poses, found
+
+
+def describe_pose_map(model) -> dict:
+    """The pose map's figures, against ground truth when the datasets have it."""
+    from brain.learning.map_quality import trajectory_error
+
+    provenance = model.provenance
+    report = {"pictures": provenance.get("pictures"), "placed": provenance.get("placed"),
+              "loop_closures": provenance.get("loop_closures"), "segments": provenance.get("segments")}
+    line = (f"{report['placed']} of {report['pictures']} pictures placed ({report['segments']} odometry segments), "
+            f"{report['loop_closures']} loop closures")
+    truth = map_truth(model)
+    if truth is not None and truth[1].sum() >= 3:
+        poses, found = truth
+        error = trajectory_error(model.poses[found], poses[found])
+        report.update(ate_rmse_mm=error.rmse_mm, ate_median_mm=error.median_mm,
+                      heading_rmse_deg=error.heading_rmse_deg, within_step=error.within_step)
+        line += (f"; against ground truth: ATE {error.rmse_mm:.0f} mm RMS (median {error.median_mm:.0f} mm), "
+                 f"heading {error.heading_rmse_deg:.1f} deg RMS, {100 * error.within_step:.1f}% within a step")
+    report["line"] = line
+    return report
+
+
+def world_to_map(model) -> np.ndarray | None:
+    """The rigid transform from the simulator's world frame into the map's, fitted
+    on the training pictures' true poses; None without ground truth."""
+    truth = map_truth(model)
+    if truth is None or truth[1].sum() < 3:
+        return None
+    poses, found = truth
+    return inverse(align_rigid(model.poses[found], poses[found]))
