@@ -150,15 +150,33 @@ METHOD_LABELS = {"pose-map": "Pose map (vision + odometry)", "value-iteration": 
                  "random": "Random Search", "oracle": "Oracle (true pose, pose-map plan)"}
 
 
-class OracleNavigator:
+class _PassThrough:
+    """Hands the goal test, the action choice and the reports to the navigator
+    inside; a subclass changes what ``observe`` does."""
+
+    def __init__(self, navigator, body) -> None:
+        self.navigator = navigator
+        self.body = body
+
+    @property
+    def at_goal(self) -> bool:
+        return self.navigator.at_goal
+
+    def next_action(self):
+        return self.navigator.next_action()
+
+    def report(self, action: str, outcome: str) -> None:
+        self.navigator.report(action, outcome)
+
+
+class OracleNavigator(_PassThrough):
     """The experimenter's ceiling: a ``PoseNavigator`` fed the simulator's true pose
     (carried into the map frame) instead of localizing from pictures, and aimed at
     the goal's true pose. What it fails, the training data and the plan fail; what
     only the pose-map row fails, perception does."""
 
     def __init__(self, navigator, body, world_to_map) -> None:
-        self.navigator = navigator
-        self.body = body
+        super().__init__(navigator, body)
         self.world_to_map = np.asarray(world_to_map, dtype=np.float64)
 
     def _in_map(self, pose) -> np.ndarray:
@@ -171,25 +189,14 @@ class OracleNavigator:
     def observe(self, image, odom_pose=None):
         return self.navigator.observe_true_pose(self._in_map(self.body.true_pose))
 
-    @property
-    def at_goal(self) -> bool:
-        return self.navigator.at_goal
 
-    def next_action(self):
-        return self.navigator.next_action()
-
-    def report(self, action: str, outcome: str) -> None:
-        self.navigator.report(action, outcome)
-
-
-class TrackedNavigator:
+class TrackedNavigator(_PassThrough):
     """The experimenter's notebook: passes everything to the navigator and, after
     each picture, writes down whether the belief (carried into the world frame)
     lies within 500 mm and 45 deg of where the robot truly is."""
 
     def __init__(self, navigator, body, map_to_world) -> None:
-        self.navigator = navigator
-        self.body = body
+        super().__init__(navigator, body)
         self.map_to_world = np.asarray(map_to_world, dtype=np.float64)
         self.localized: list[bool] = []
 
@@ -199,17 +206,6 @@ class TrackedNavigator:
         error_mm, error_deg = pose_error((x, y, math.degrees(theta)), self.body.true_pose)
         self.localized.append(bool(error_mm <= AT_GOAL_MM and error_deg <= AT_GOAL_DEG))
         return estimate
-
-    @property
-    def at_goal(self) -> bool:
-        return self.navigator.at_goal
-
-    def next_action(self):
-        return self.navigator.next_action()
-
-    def report(self, action: str, outcome: str) -> None:
-        self.navigator.report(action, outcome)
-
 
 
 def results_table(results: list[RunResult]) -> str:

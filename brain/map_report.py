@@ -17,7 +17,8 @@ from brain.learning.pose_graph import inverse
 def map_truth(model) -> tuple[np.ndarray, np.ndarray] | None:
     """The true poses (N, 3) [mm, mm, rad] of a pose model's pictures, from the
     truth.csv files the simulator wrote beside each dataset, and the mask of the
-    pictures found there; None if no dataset has one."""
+    pictures found there; None if fewer than three are (no dataset has truth).
+    Read it once and hand it to ``describe_pose_map`` and ``world_to_map``."""
     truths: dict[str, tuple[float, float, float]] = {}
     for folder in {str(Path(p).parent.parent) for p in model.pictures}:
         path = Path(folder) / "truth.csv"
@@ -27,14 +28,17 @@ def map_truth(model) -> tuple[np.ndarray, np.ndarray] | None:
             for row in csv.DictReader(handle):
                 truths[str(Path(folder) / row["picture"])] = (
                     float(row["true_x_mm"]), float(row["true_y_mm"]), math.radians(float(row["true_theta_deg"])))
-    if not truths:
-        return None
     found = np.array([p in truths for p in model.pictures])
+    if found.sum() < 3:  # too few to align a map on
+        return None
     poses = np.array([truths.get(p, (np.nan, np.nan, np.nan)) for p in model.pictures])
     return poses, found
 
 
-def describe_pose_map(model) -> dict:
+_READ = object()  # "read the truth files yourself"
+
+
+def describe_pose_map(model, truth=_READ) -> dict:
     """The pose map's figures, against ground truth when the datasets have it."""
     from brain.learning.map_quality import trajectory_error
 
@@ -43,8 +47,8 @@ def describe_pose_map(model) -> dict:
               "loop_closures": provenance.get("loop_closures"), "segments": provenance.get("segments")}
     line = (f"{report['placed']} of {report['pictures']} pictures placed ({report['segments']} odometry segments), "
             f"{report['loop_closures']} loop closures")
-    truth = map_truth(model)
-    if truth is not None and truth[1].sum() >= 3:
+    truth = map_truth(model) if truth is _READ else truth
+    if truth is not None:
         poses, found = truth
         error = trajectory_error(model.poses[found], poses[found])
         report.update(ate_rmse_mm=error.rmse_mm, ate_median_mm=error.median_mm,
@@ -55,11 +59,11 @@ def describe_pose_map(model) -> dict:
     return report
 
 
-def world_to_map(model) -> np.ndarray | None:
+def world_to_map(model, truth=_READ) -> np.ndarray | None:
     """The rigid transform from the simulator's world frame into the map's, fitted
     on the training pictures' true poses; None without ground truth."""
-    truth = map_truth(model)
-    if truth is None or truth[1].sum() < 3:
+    truth = map_truth(model) if truth is _READ else truth
+    if truth is None:
         return None
     poses, found = truth
     return inverse(align_rigid(model.poses[found], poses[found]))

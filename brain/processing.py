@@ -35,8 +35,8 @@ from brain.learning.errors import LearningError
 from brain.learning.model_store import Model
 from brain.learning.phog import PhogSettings
 from brain.learning.place_recognition import AppearanceSettings, same_spot_distance
-from brain.learning.pose_graph import compose
-from brain.learning.pose_map import MapInput, MapSettings, action_motions, build_pose_map, segments_of
+from brain.learning.pose_map import (MapInput, MapSettings, action_motions, build_pose_map, dead_reckoning,
+                                     segments_of)
 from brain.learning.pose_model import PoseModel
 from brain.learning.pose_navigator import BLOCKED_OUTCOMES
 from brain.learning.states import METHODS, cluster_states, estimate_cluster_count
@@ -117,19 +117,7 @@ def build_model(datasets: Sequence[Dataset], options: ProcessOptions,
                 progress: Progress | None = None, report: Report | None = None) -> Model:
     """Features, states and transition counts of ``datasets`` as one Model."""
     progress = progress or no_progress
-    records = [record for dataset in datasets for record in dataset.records]
-    if not records:
-        names = ", ".join(str(d.folder) for d in datasets)
-        raise DatasetError(f"{names}: no usable rows to learn from; record a dataset first")
-
-    extractor = FeatureExtractor(options.settings, cache_dir=options.cache_dir,
-                                 workers=options.workers, on_bad=options.on_bad, report=report)
-    with progress("features", len(records)) as advance:
-        extracted = extractor.extract(records, progress=advance)
-    if options.on_bad == "skip":
-        features, kept = extracted
-    else:
-        features, kept = extracted, np.arange(len(records))
+    records, features, kept = _described(datasets, options.settings, "features", options, progress, report)
     k = options.cluster_count()
     if len(kept) < k:
         raise LearningError(f"{k} states asked for but only {len(kept)} usable pictures; "
@@ -161,10 +149,7 @@ def build_model(datasets: Sequence[Dataset], options: ProcessOptions,
             advance(1)
 
     used = np.bincount(labels[labels >= 0], minlength=k)
-    enforced = tuple(a for a in options.enforced_actions if a in actions)
-    if enforced and len(enforced) == len(actions):
-        raise LearningError(f"the datasets hold only enforced actions ({', '.join(enforced)}); "
-                            f"nothing the robot could choose was recorded")
+    enforced = _enforced(options, actions)
     provenance = {
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "software": f"robot-brain {_version()}",
@@ -182,6 +167,32 @@ def build_model(datasets: Sequence[Dataset], options: ProcessOptions,
                   "pca": options.pca, "seed": options.seed}
     return Model(settings=options.settings, quantizer=quantizer, counts=counts,
                  clustering=clustering, enforced_actions=enforced, provenance=provenance)
+
+
+def _described(datasets: Sequence[Dataset], settings, label: str, options: ProcessOptions, progress: Progress,
+               report: Report | None) -> tuple[list, np.ndarray, np.ndarray]:
+    """Every record of ``datasets``, the descriptors (``settings``: PHOG or
+    appearance) of the usable ones, and those records' indices."""
+    records = [record for dataset in datasets for record in dataset.records]
+    if not records:
+        names = ", ".join(str(d.folder) for d in datasets)
+        raise DatasetError(f"{names}: no usable rows to learn from; record a dataset first")
+    extractor = FeatureExtractor(settings, cache_dir=options.cache_dir, workers=options.workers,
+                                 on_bad=options.on_bad, report=report)
+    with progress(label, len(records)) as advance:
+        extracted = extractor.extract(records, progress=advance)
+    if options.on_bad == "skip":
+        return (records, *extracted)
+    return records, extracted, np.arange(len(records))
+
+
+def _enforced(options: ProcessOptions, actions: Sequence[str]) -> tuple[str, ...]:
+    """The enforced actions among ``actions``; an error if they are all there is."""
+    enforced = tuple(a for a in options.enforced_actions if a in actions)
+    if enforced and len(enforced) == len(actions):
+        raise LearningError(f"the datasets hold only enforced actions ({', '.join(enforced)}); "
+                            f"nothing the robot could choose was recorded")
+    return enforced
 
 
 def _action_names(datasets: Sequence[Dataset]) -> list[str]:
@@ -237,18 +248,12 @@ def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
                      progress: Progress | None = None, report: Report | None = None) -> PoseModel:
     """Appearances, odometry segments and the relaxed pose map of ``datasets``."""
     progress = progress or no_progress
-    records = [record for dataset in datasets for record in dataset.records]
-    if not records:
-        names = ", ".join(str(d.folder) for d in datasets)
-        raise DatasetError(f"{names}: no usable rows to learn from; record a dataset first")
-    extractor = FeatureExtractor(pose_options.appearance, cache_dir=options.cache_dir,
-                                 workers=options.workers, on_bad=options.on_bad, report=report)
-    with progress("appearances", len(records)) as advance:
-        extracted = extractor.extract(records, progress=advance)
-    appearances, kept = extracted if options.on_bad == "skip" else (extracted, np.arange(len(records)))
+    records, appearances, kept = _described(datasets, pose_options.appearance, "appearances", options,
+                                            progress, report)
     kept_records = [records[i] for i in kept]
     dataset_of = np.concatenate([np.full(len(d.records), k) for k, d in enumerate(datasets)])[kept]
     actions = _action_names(datasets)
+    enforced = _enforced(options, actions)
     action_index = {name: i for i, name in enumerate(actions)}
     seqs = np.array([r.seq for r in kept_records], dtype=np.int64)
     odometry = np.array([(r.odom_x_mm, r.odom_y_mm, np.radians(r.odom_theta_deg)) for r in kept_records])
@@ -267,7 +272,7 @@ def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
     blind = np.unique(segment[~moving])
     for s in blind:
         rows = np.flatnonzero(segment == s)
-        odometry[rows] = _dead_reckoned(rows, taken, blocked, np.nan_to_num(motions))
+        odometry[rows] = dead_reckoning(rows, taken, blocked, np.nan_to_num(motions))
     if len(blind) and report:
         report(f"{int(np.count_nonzero(~moving))} pictures come without odometry: placed by the actions' "
                f"typical motions" + (f" (unknown for {', '.join(unknown)}: taken as no motion)" if unknown else ""))
@@ -281,10 +286,6 @@ def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
     spot_mm, spot_rad = 0.5 * float(step), math.radians(15.0)
     match_scales = (same_spot_distance(appearances[placed][:, :length], result.poses[placed], spot_mm, spot_rad),
                     same_spot_distance(appearances[placed][:, length:], result.poses[placed], spot_mm, spot_rad))
-    enforced = tuple(a for a in options.enforced_actions if a in actions)
-    if enforced and len(enforced) == len(actions):
-        raise LearningError(f"the datasets hold only enforced actions ({', '.join(enforced)}); "
-                            f"nothing the robot could choose was recorded")
     rows = np.flatnonzero(placed)
     provenance = {
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -301,12 +302,3 @@ def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
                      motions=motions, match_scales=match_scales, enforced_actions=enforced,
                      provenance=provenance)
 
-
-def _dead_reckoned(rows: np.ndarray, taken: np.ndarray, blocked: np.ndarray, motions: np.ndarray) -> np.ndarray:
-    """Odometry made up from the actions' typical motions; a blocked action went nowhere."""
-    poses = np.zeros((len(rows), 3))
-    for k in range(1, len(rows)):
-        previous = rows[k - 1]
-        step = np.zeros(3) if blocked[previous] else motions[taken[previous]]
-        poses[k] = compose(poses[k - 1], step)
-    return poses

@@ -8,7 +8,7 @@ import pytest
 
 from brain.learning.map_quality import trajectory_error
 from brain.learning.pose_graph import compose, inverse, wrap
-from brain.learning.pose_map import MapInput, action_motions, build_pose_map, segments_of
+from brain.learning.pose_map import MapInput, action_motions, build_pose_map, dead_reckoning, segments_of
 from brain.learning.pose_model import PoseModel
 from brain.learning.place_recognition import AppearanceSettings, same_spot_distance
 from brain.learning.pose_map import MapSettings
@@ -25,13 +25,6 @@ def _map_input(walks, appearance, blind=()):
     blocked = np.concatenate([[o == "stalled" for o in w.outcomes] for w in walks])
     segment = segments_of(dataset, seqs)
     return MapInput(appearance(truth), odometry, segment, actions, blocked), truth
-
-
-def _dead_reckon(data: MapInput, rows: np.ndarray, motions: np.ndarray) -> None:
-    for k in range(1, len(rows)):
-        previous = rows[k - 1]
-        step = np.zeros(3) if data.blocked[previous] else motions[data.actions[previous]]
-        data.odometry[rows[k]] = compose(data.odometry[rows[k - 1]], step)
 
 
 def test_one_wander_is_mapped_closer_to_the_truth_than_its_odometry():
@@ -69,7 +62,8 @@ def test_a_dataset_without_odometry_is_placed_by_its_actions_typical_motions():
     has_odometry = data.segment == 0
     motions = action_motions(data.odometry, data.segment, data.actions, data.blocked, 3, has_odometry)
     np.testing.assert_allclose(motions[0], MOTIONS["move"], atol=1e-6)
-    _dead_reckon(data, np.flatnonzero(data.segment == 1), motions)
+    rows = np.flatnonzero(data.segment == 1)
+    data.odometry[rows] = dead_reckoning(rows, data.actions, data.blocked, motions)
     result = build_pose_map(data)
     assert result.placed.all()
     assert trajectory_error(result.poses, truth).within_step > 0.97

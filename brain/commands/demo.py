@@ -36,7 +36,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         write_trails,
     )
     from brain.learning.states import estimate_cluster_count
-    from brain.map_report import describe_pose_map, world_to_map
+    from brain.map_report import describe_pose_map, map_truth, world_to_map
     from brain.processing import ProcessOptions, ProcessSummary, build_model
     from brain.learning.model_store import save_model, save_pose_model
     from brain.learning.pose_graph import inverse
@@ -94,9 +94,10 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         pose_model = build_pose_model(datasets, options, progress=progress, report=lambda m: click.echo(m, err=True))
         save_pose_model(model_folder, pose_model)
         timings["pose_map_s"] = time.perf_counter() - began
-        map_report = describe_pose_map(pose_model)
+        truth = map_truth(pose_model)
+        map_report = describe_pose_map(pose_model, truth)
         click.echo(f"pose map: {map_report['line']} in {timings['pose_map_s']:.1f} s", err=True)
-        w2m = world_to_map(pose_model)
+        w2m = world_to_map(pose_model, truth)
 
     navigation_config = config
     if test_world:

@@ -43,6 +43,20 @@ _TEXT = (235, 235, 235)
 _WRONG = (60, 60, 230)  # BGR red: a picture of another place than the cluster's majority
 
 
+def _extraction_options(command):
+    """--cache, --workers and --on-bad: how the labelled pictures are described."""
+    for option in reversed([
+        click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+                     help="Feature cache folder [default: none]."),
+        click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True,
+                     help="Feature extraction processes."),
+        click.option("--on-bad", type=click.Choice(["stop", "skip"]), default="stop", show_default=True,
+                     help="A missing or corrupt picture stops the command, or is reported and left out."),
+    ]):
+        command = option(command)
+    return command
+
+
 @click.group("evaluate")
 def evaluate() -> None:
     """Score learnt states against hand-labelled places (thesis 5.3)."""
@@ -63,11 +77,7 @@ def evaluate() -> None:
 @click.option("--pca", type=click.IntRange(min=1), default=None, help="Dataset SOURCE: project on this many principal components first.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Dataset SOURCE: clustering seed.")
 @click.option("--all-pictures", is_flag=True, help="Dataset SOURCE: cluster every picture of the log, not only the labelled ones.")
-@click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Feature cache folder [default: none].")
-@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Feature extraction processes.")
-@click.option("--on-bad", type=click.Choice(["stop", "skip"]), default="stop", show_default=True,
-              help="A missing or corrupt picture stops the command, or is reported and left out.")
+@_extraction_options
 def clusters(source, labels_path, output, worst, per_row, method, n_clusters, pca, seed, all_pictures,
              cache_dir, workers, on_bad) -> None:
     """Weighted success rate, purity and ARI of SOURCE's states against labelled places."""
@@ -190,7 +200,7 @@ def _write_png(path: Path, image: np.ndarray) -> None:
     if not path.parent.is_dir():
         raise click.ClickException(f"{path}: folder {path.parent} does not exist; create it or choose another -o")
     if not cv2.imwrite(str(path), image):
-        raise click.ClickException(f"{path}: cannot write the montage; use a .png name in a writable folder")
+        raise click.ClickException(f"{path}: cannot write the picture; use a .png name in a writable folder")
 
 
 @evaluate.command("places")
@@ -199,11 +209,7 @@ def _write_png(path: Path, image: np.ndarray) -> None:
               help=f"picture,label CSV [default: DATASET/{LABELS_FILE}].")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the precision-recall curve here (.png).")
-@click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Feature cache folder [default: none].")
-@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Feature extraction processes.")
-@click.option("--on-bad", type=click.Choice(["stop", "skip"]), default="stop", show_default=True,
-              help="A missing or corrupt picture stops the command, or is reported and left out.")
+@_extraction_options
 def places(dataset, labels_path, output, cache_dir, workers, on_bad) -> None:
     """Place recognition precision-recall on labelled places: every pair of
     labelled pictures ranked by appearance distance (the pose map's PHOG +

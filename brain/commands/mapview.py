@@ -18,10 +18,9 @@ import click
 import cv2
 import numpy as np
 
-from brain.map_report import map_truth
 from brain.learning.errors import LearningError
-from brain.learning.map_quality import align_rigid, trajectory_error
 from brain.learning.model_store import load_pose_model
+from brain.map_report import describe_pose_map, map_truth, world_to_map
 from brain.learning.pose_graph import compose
 
 
@@ -73,20 +72,11 @@ def show(model_folder: Path, output: Path) -> None:
     """Draw MODEL's pose map (and its error against ground truth, if known)."""
     model = load_pose_model(model_folder)
     truth = map_truth(model)
-    aligned_truth = None
-    if truth is not None and truth[1].sum() >= 3:
+    if truth is not None:
         poses, found = truth
-        error = trajectory_error(model.poses[found], poses[found])
-        # draw in the map's frame: carry the truth onto the map
-        from brain.learning.pose_graph import inverse
-
-        aligned_truth = np.full_like(model.poses, np.nan)
-        aligned_truth[found] = compose(inverse(align_rigid(model.poses[found], poses[found])), poses[found])
-        shown = model.poses[found]
-        image = draw_pose_map(shown, aligned_truth[found])
-        click.echo(f"{len(model.poses)} pictures; against ground truth: ATE {error.rmse_mm:.0f} mm RMS "
-                   f"(median {error.median_mm:.0f} mm), heading {error.heading_rmse_deg:.1f} deg RMS, "
-                   f"{100 * error.within_step:.1f}% within a step")
+        # drawn in the map's frame: the truth carried onto the map
+        image = draw_pose_map(model.poses[found], compose(world_to_map(model, truth), poses[found]))
+        click.echo(describe_pose_map(model, truth)["line"])
     else:
         image = draw_pose_map(model.poses, None)
         click.echo(f"{len(model.poses)} pictures; no ground truth beside the datasets")

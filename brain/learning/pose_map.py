@@ -131,6 +131,17 @@ def action_motions(odometry: np.ndarray, segment: np.ndarray, actions: np.ndarra
     return result
 
 
+def dead_reckoning(rows: np.ndarray, actions: np.ndarray, blocked: np.ndarray, motions: np.ndarray) -> np.ndarray:
+    """Odometry made up for the pictures ``rows`` of a segment that has none: each
+    action's typical motion (``motions`` (A, 3)); a blocked action went nowhere."""
+    poses = np.zeros((len(rows), 3))
+    for k in range(1, len(rows)):
+        previous = rows[k - 1]
+        step = np.zeros(3) if blocked[previous] else motions[actions[previous]]
+        poses[k] = compose(poses[k - 1], step)
+    return poses
+
+
 def odometry_sigmas(steps: np.ndarray, blocked: np.ndarray, settings: MapSettings) -> np.ndarray:
     """(K, 3) standard deviations of odometry steps (K, 3)."""
     length = np.hypot(steps[:, 0], steps[:, 1])

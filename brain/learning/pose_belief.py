@@ -1,0 +1,114 @@
+"""Beliefs over poses: weighted particles, and the places weighted poses gather.
+
+Poses are ``(x_mm, y_mm, theta_rad)`` in the map frame; every random draw comes
+from the generator the caller hands in, so a seeded run repeats exactly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from brain.learning.pose_graph import compose, wrap
+
+
+class ParticleFilter:
+    """Poses and weights; every draw from the caller's generator."""
+
+    def __init__(self, count: int, rng: np.random.Generator) -> None:
+        self.count = count
+        self.rng = rng
+        self.poses = np.zeros((0, 3))
+        self.weights = np.zeros(0)
+
+    @property
+    def empty(self) -> bool:
+        return len(self.poses) == 0
+
+    def draw_from(self, centres: np.ndarray, weights: np.ndarray, count: int, spread_mm: float,
+                  spread_rad: float) -> np.ndarray:
+        chosen = self.rng.choice(len(centres), size=count, p=weights / weights.sum())
+        noise = self.rng.normal(size=(count, 3)) * [spread_mm, spread_mm, spread_rad]
+        drawn = centres[chosen] + noise
+        drawn[:, 2] = wrap(drawn[:, 2])
+        return drawn
+
+    def reset(self, centres: np.ndarray, weights: np.ndarray, spread_mm: float, spread_rad: float) -> None:
+        self.poses = self.draw_from(centres, weights, self.count, spread_mm, spread_rad)
+        self.weights = np.full(self.count, 1.0 / self.count)
+
+    def move(self, motion: np.ndarray, sigma: np.ndarray) -> None:
+        noisy = motion[None, :] + self.rng.normal(size=(len(self.poses), 3)) * sigma[None, :]
+        self.poses = compose(self.poses, noisy)
+
+    def weigh(self, likelihood: np.ndarray) -> None:
+        weights = self.weights * likelihood
+        total = weights.sum()
+        self.weights = weights / total if total > 0 else np.full(len(weights), 1.0 / len(weights))
+
+    def resample_if_needed(self) -> None:
+        effective = 1.0 / float(np.sum(self.weights ** 2))
+        if effective >= 0.5 * len(self.weights):
+            return
+        positions = (self.rng.random() + np.arange(len(self.weights))) / len(self.weights)
+        chosen = np.minimum(np.searchsorted(np.cumsum(self.weights), positions), len(self.weights) - 1)
+        self.poses = self.poses[chosen]
+        self.weights = np.full(len(chosen), 1.0 / len(chosen))
+
+    def replace(self, share: float, drawn_from) -> None:
+        """Replace ``share`` of the particles (lowest weights first) by fresh draws."""
+        count = int(round(share * len(self.poses)))
+        if count <= 0:
+            return
+        lowest = np.argsort(self.weights)[:count]
+        self.poses[lowest] = drawn_from(count)
+        self.weights[lowest] = np.median(self.weights)
+        self.weights /= self.weights.sum()
+
+    def mass_near(self, pose: np.ndarray, radius_mm: float, radius_rad: float) -> float:
+        close = (np.hypot(self.poses[:, 0] - pose[0], self.poses[:, 1] - pose[1]) <= radius_mm) & \
+                (np.abs(wrap(self.poses[:, 2] - pose[2])) <= radius_rad)
+        return float(self.weights[close].sum())
+
+    def estimate(self, radius_mm: float, radius_rad: float) -> np.ndarray:
+        """The weighted mean of the particles near the densest one (not the mean of
+        two look-alike modes, which lies between them)."""
+        sample = self.poses[np.argsort(self.weights)[::-1][:64]]
+        density = [self.mass_near(p, radius_mm, radius_rad) for p in sample]
+        centre = sample[int(np.argmax(density))]
+        close = (np.hypot(self.poses[:, 0] - centre[0], self.poses[:, 1] - centre[1]) <= radius_mm) & \
+                (np.abs(wrap(self.poses[:, 2] - centre[2])) <= radius_rad)
+        w = self.weights[close]
+        p = self.poses[close]
+        heading = math.atan2(float(np.sum(w * np.sin(p[:, 2]))), float(np.sum(w * np.cos(p[:, 2]))))
+        return np.array([np.sum(w * p[:, 0]) / w.sum(), np.sum(w * p[:, 1]) / w.sum(), heading])
+
+
+def weighted_modes(poses: np.ndarray, weights: np.ndarray, sigma: np.ndarray, count: int) -> list[np.ndarray]:
+    """Up to ``count`` places where weighted match poses gather, the heaviest
+    first; a place needs 3 % of the heaviest's weight."""
+    remaining = weights.astype(np.float64).copy()
+    modes: list[np.ndarray] = []
+    first = None
+    for _ in range(count):
+        if remaining.sum() <= 0:
+            break
+        support = np.array([remaining[(np.hypot(poses[:, 0] - p[0], poses[:, 1] - p[1]) <= sigma[0]) &
+                                      (np.abs(wrap(poses[:, 2] - p[2])) <= sigma[1])].sum() for p in poses])
+        centre = poses[int(np.argmax(support))]
+        near = (np.hypot(poses[:, 0] - centre[0], poses[:, 1] - centre[1]) <= sigma[0]) & \
+               (np.abs(wrap(poses[:, 2] - centre[2])) <= sigma[1]) & (remaining > 0)
+        mass = remaining[near].sum()
+        if first is None:
+            first = mass
+        elif mass < 0.03 * first:
+            break
+        w = remaining[near]
+        p = poses[near]
+        heading = math.atan2(float(np.sum(w * np.sin(p[:, 2]))), float(np.sum(w * np.cos(p[:, 2]))))
+        modes.append(np.array([np.sum(w * p[:, 0]) / mass, np.sum(w * p[:, 1]) / mass, heading]))
+        apart = (np.hypot(poses[:, 0] - centre[0], poses[:, 1] - centre[1]) <= 2 * sigma[0]) & \
+                (np.abs(wrap(poses[:, 2] - centre[2])) <= 2 * sigma[1])
+        remaining[apart] = 0.0
+    return modes
