@@ -34,7 +34,7 @@ from brain.extraction import FeatureExtractor, content_key
 from brain.learning.errors import LearningError
 from brain.learning.model_store import Model
 from brain.learning.phog import PhogSettings
-from brain.learning.place_recognition import AppearanceSettings, same_spot_distance
+from brain.learning.place_recognition import AppearanceSettings, phog_part, same_spot_distance, thumbnail_part
 from brain.learning.pose_map import (MapInput, MapSettings, action_motions, build_pose_map, dead_reckoning,
                                      segments_of)
 from brain.learning.pose_model import PoseModel
@@ -276,16 +276,17 @@ def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
     if len(blind) and report:
         report(f"{int(np.count_nonzero(~moving))} pictures come without odometry: placed by the actions' "
                f"typical motions" + (f" (unknown for {', '.join(unknown)}: taken as no motion)" if unknown else ""))
-    data = MapInput(appearances, odometry, segment, taken, blocked | ~moving)
+    data = MapInput(appearances, odometry, segment, taken, blocked | ~moving, pose_options.appearance)
     with progress("pose map (place recognition, placement, relaxation)", len(segment)) as advance:
         result = build_pose_map(data, pose_options.map_settings, report=report, progress=advance)
     placed = result.placed
     closures = result.loop_closures
-    length = pose_options.appearance.phog.descriptor_length
+    looks = pose_options.appearance
     step = np.nanmax(np.hypot(motions[:, 0], motions[:, 1])) if np.isfinite(motions).any() else 500.0
     spot_mm, spot_rad = 0.5 * float(step), math.radians(15.0)
-    match_scales = (same_spot_distance(appearances[placed][:, :length], result.poses[placed], spot_mm, spot_rad),
-                    same_spot_distance(appearances[placed][:, length:], result.poses[placed], spot_mm, spot_rad))
+    match_scales = (same_spot_distance(phog_part(appearances[placed], looks), result.poses[placed], spot_mm, spot_rad),
+                    same_spot_distance(thumbnail_part(appearances[placed], looks), result.poses[placed], spot_mm,
+                                       spot_rad))
     rows = np.flatnonzero(placed)
     provenance = {
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),

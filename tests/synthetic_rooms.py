@@ -15,6 +15,9 @@ import numpy as np
 from brain.learning.place_recognition import AppearanceSettings
 from brain.learning.pose_graph import compose, wrap
 
+# The synthetic appearances are smooth functions of the pose, not pictures: no
+# compass strip can be slid over them.
+SETTINGS = AppearanceSettings(strip_width=0, strip_height=0)
 ACTIONS = ["move", "left", "right"]
 MOTIONS = {"move": (500.0, 0.0, 0.0), "left": (0.0, 0.0, math.pi / 2), "right": (0.0, 0.0, -math.pi / 2)}
 
@@ -22,7 +25,7 @@ MOTIONS = {"move": (500.0, 0.0, 0.0), "left": (0.0, 0.0, math.pi / 2), "right": 
 class Appearance:
     """Random Fourier features of (x, y, heading): near poses look alike."""
 
-    def __init__(self, seed: int = 0, settings: AppearanceSettings = AppearanceSettings()) -> None:
+    def __init__(self, seed: int = 0, settings: AppearanceSettings = SETTINGS) -> None:
         rng = np.random.default_rng(seed)
         self.settings = settings
         self.length = settings.descriptor_length

@@ -10,10 +10,10 @@ from brain.learning.map_quality import trajectory_error
 from brain.learning.pose_graph import compose, inverse, wrap
 from brain.learning.pose_map import MapInput, action_motions, build_pose_map, dead_reckoning, segments_of
 from brain.learning.pose_model import PoseModel
-from brain.learning.place_recognition import AppearanceSettings, same_spot_distance
+from brain.learning.place_recognition import same_spot_distance
 from brain.learning.pose_map import MapSettings
 from brain.learning.pose_navigator import PoseNavigator
-from tests.synthetic_rooms import ACTIONS, MOTIONS, Appearance, wander
+from tests.synthetic_rooms import ACTIONS, MOTIONS, SETTINGS, Appearance, wander
 
 
 def _map_input(walks, appearance, blind=()):
@@ -90,10 +90,10 @@ def _model(walks, appearance):
     result = build_pose_map(data)
     motions = action_motions(data.odometry, data.segment, data.actions, data.blocked, 3,
                              np.ones(len(data.segment), dtype=bool))
-    split = AppearanceSettings().phog.descriptor_length
+    split = SETTINGS.phog.descriptor_length
     scales = (same_spot_distance(data.appearances[:, :split], result.poses, 250.0, math.radians(15.0)),
               same_spot_distance(data.appearances[:, split:], result.poses, 250.0, math.radians(15.0)))
-    model = PoseModel(AppearanceSettings(), MapSettings(), result.poses, data.appearances,
+    model = PoseModel(SETTINGS, MapSettings(), result.poses, data.appearances,
                       [f"p{i}" for i in range(len(truth))], data.segment, data.actions, data.blocked,
                       ACTIONS, motions, match_scales=scales)
     return model, result, truth

@@ -8,6 +8,12 @@ light and dark, which shifts with every step and every few degrees of turn.
 Both halves have unit length and are weighed equally; the distance between two
 appearances lies in [0, 2].
 
+A third part, a wider grey strip (48 x 12 pixels), is not searched: it is the
+visual compass. Two pictures taken at one spot a few degrees apart show the same
+scene shifted sideways; ``compass`` slides one strip over the other and answers
+how well they agree at the best shift and the turn that shift stands for (a
+column is hfov / width degrees), so a match gives a heading, not only a place.
+
 ``nearest`` answers the k most similar pictures of a set in blocks, so 50,000
 training pictures need no 50,000 x 50,000 matrix.
 """
@@ -26,16 +32,31 @@ from brain.learning.phog import PhogSettings, phog_descriptor
 
 @dataclass(frozen=True)
 class AppearanceSettings:
-    """PHOG settings and the thumbnail's size [px]; the thumbnail's weight beside PHOG."""
+    """PHOG settings, the thumbnail's size [px] and weight beside PHOG, the compass
+    strip's size [px] (0: none), the widest shift it tries [columns] and the
+    camera's horizontal field of view [deg]."""
 
     phog: PhogSettings = field(default_factory=PhogSettings)
     thumbnail_width: int = 16
     thumbnail_height: int = 12
     thumbnail_weight: float = 1.0
+    strip_width: int = 48
+    strip_height: int = 12
+    strip_max_shift: int = 12
+    hfov_deg: float = 60.0
+
+    @property
+    def matching_length(self) -> int:
+        """Numbers searched by ``nearest``: PHOG and the thumbnail."""
+        return self.phog.descriptor_length + self.thumbnail_width * self.thumbnail_height
+
+    @property
+    def strip_length(self) -> int:
+        return self.strip_width * self.strip_height
 
     @property
     def descriptor_length(self) -> int:
-        return self.phog.descriptor_length + self.thumbnail_width * self.thumbnail_height
+        return self.matching_length + self.strip_length
 
     def to_dict(self) -> dict[str, Any]:
         values = asdict(self)
@@ -45,6 +66,8 @@ class AppearanceSettings:
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> "AppearanceSettings":
         values = dict(values)
+        if "strip_width" not in values:  # saved before the compass existed
+            values.update(strip_width=0, strip_height=0)
         return cls(phog=PhogSettings.from_dict(values.pop("phog")), **values)
 
     def describe(self, image: np.ndarray) -> np.ndarray:
@@ -52,7 +75,8 @@ class AppearanceSettings:
 
 
 def appearance_descriptor(image: np.ndarray, settings: AppearanceSettings = AppearanceSettings()) -> np.ndarray:
-    """PHOG (unit length) then the weighted thumbnail (unit length), float32."""
+    """PHOG (unit length), the weighted thumbnail (unit length), then the compass
+    strip (zero mean, unit length), float32."""
     if image is None or image.ndim not in (2, 3) or image.size == 0:
         raise LearningError("an appearance needs a grey or BGR picture")
     phog = phog_descriptor(image, settings.phog).astype(np.float32)
@@ -60,18 +84,72 @@ def appearance_descriptor(image: np.ndarray, settings: AppearanceSettings = Appe
     if norm > 0:
         phog /= norm
     grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
-    small = cv2.resize(grey, (settings.thumbnail_width, settings.thumbnail_height),
-                       interpolation=cv2.INTER_AREA).astype(np.float32).ravel()
-    small -= small.mean()
-    norm = float(np.linalg.norm(small))
-    if norm > 0:
-        small /= norm
-    return np.concatenate([phog, settings.thumbnail_weight * small]).astype(np.float32)
+    small = _unit(cv2.resize(grey, (settings.thumbnail_width, settings.thumbnail_height),
+                             interpolation=cv2.INTER_AREA))
+    parts = [phog, settings.thumbnail_weight * small]
+    if settings.strip_length:
+        parts.append(_unit(cv2.resize(grey, (settings.strip_width, settings.strip_height),
+                                      interpolation=cv2.INTER_AREA)))
+    return np.concatenate(parts).astype(np.float32)
+
+
+def _unit(picture: np.ndarray) -> np.ndarray:
+    values = picture.astype(np.float32).ravel()
+    values -= values.mean()
+    norm = float(np.linalg.norm(values))
+    return values / norm if norm > 0 else values
 
 
 def phog_part(appearances: np.ndarray, settings: AppearanceSettings) -> np.ndarray:
     """The (unit-length) PHOG halves of appearance vectors."""
     return appearances[..., :settings.phog.descriptor_length]
+
+
+def thumbnail_part(appearances: np.ndarray, settings: AppearanceSettings) -> np.ndarray:
+    return appearances[..., settings.phog.descriptor_length:settings.matching_length]
+
+
+def matching_part(appearances: np.ndarray, settings: AppearanceSettings) -> np.ndarray:
+    """PHOG and thumbnail: what place recognition searches."""
+    return appearances[..., :settings.matching_length]
+
+
+def strip_part(appearances: np.ndarray, settings: AppearanceSettings) -> np.ndarray:
+    return appearances[..., settings.matching_length:settings.descriptor_length]
+
+
+def compass(query: np.ndarray, references: np.ndarray, settings: AppearanceSettings,
+            max_shift: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(distance, turn_rad) of query appearances against references (K, D); the
+    query is one appearance (D,) or one per reference (K, D). The distance is the
+    strips' at their best sideways shift (zero mean and unit length over the
+    columns both see; 0 alike .. 2); the turn is how far the query camera is
+    turned from the reference's, counter-clockwise positive (the scene moves
+    right in the picture when the camera turns left). Without strips: 0 and 0."""
+    references = np.atleast_2d(references)
+    if not settings.strip_length:
+        return np.zeros(len(references)), np.zeros(len(references))
+    width, height = settings.strip_width, settings.strip_height
+    q = strip_part(np.atleast_2d(np.asarray(query, dtype=np.float32)), settings).reshape(-1, height, width)
+    r = strip_part(np.asarray(references, dtype=np.float32), settings).reshape(-1, height, width)
+    widest = settings.strip_max_shift if max_shift is None else max_shift
+    best = np.full(len(r), np.inf)
+    best_shift = np.zeros(len(r))
+    for shift in range(-widest, widest + 1):
+        if shift >= 0:
+            a, b = _centred(q[:, :, shift:]), _centred(r[:, :, :width - shift])
+        else:
+            a, b = _centred(q[:, :, :width + shift]), _centred(r[:, :, -shift:])
+        distance = np.sqrt(np.maximum(2.0 - 2.0 * np.einsum("khw,khw->k", np.broadcast_to(a, b.shape), b), 0.0))
+        better = distance < best
+        best[better] = distance[better]
+        best_shift[better] = shift
+    return best, np.radians(best_shift * settings.hfov_deg / width)
+
+
+def _centred(strips: np.ndarray) -> np.ndarray:
+    strips = strips - strips.mean(axis=(1, 2), keepdims=True)
+    return strips / np.maximum(np.linalg.norm(strips, axis=(1, 2), keepdims=True), 1e-6)
 
 
 def nearest(queries: np.ndarray, references: np.ndarray, k: int, block: int = 2048,

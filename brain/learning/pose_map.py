@@ -37,7 +37,7 @@ from typing import Callable
 import numpy as np
 
 from brain.learning.errors import LearningError
-from brain.learning.place_recognition import nearest
+from brain.learning.place_recognition import AppearanceSettings, compass, matching_part, nearest
 from brain.learning.pose_graph import Factors, compose, inverse, relative, relax, wrap
 
 Report = Callable[[str], None]
@@ -74,6 +74,8 @@ class MapSettings:
     odometry_floor_deg: float = 1.0
     blocked_factor: float = 3.0  # odometry of an action that ended blocked is trusted this much less
     exclude_steps: int = 3  # a match needs this many rows between the two pictures of one segment
+    compass_neighbours: int = 16  # of these nearest, a pair whose strips agree at some shift is a match too
+    compass_distance: float = 0.2
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -90,13 +92,25 @@ class MapInput:
     ``odometry`` (N, 3) [mm, mm, rad] in each segment's own frame; ``segment``
     (N,) segment ids (consecutive rows of one segment are consecutive actions);
     ``actions`` (N,) action indices; ``blocked`` (N,) True where the action ended
-    against an obstacle; ``appearances`` (N, D)."""
+    against an obstacle; ``appearances`` (N, D) as ``appearance`` describes them
+    (None: every number is searched and matches carry no measured turn)."""
 
     appearances: np.ndarray
     odometry: np.ndarray
     segment: np.ndarray
     actions: np.ndarray
     blocked: np.ndarray
+    appearance: AppearanceSettings | None = None
+
+    @property
+    def searched(self) -> np.ndarray:
+        return self.appearances if self.appearance is None else matching_part(self.appearances, self.appearance)
+
+    def turns(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """How far picture i's camera is turned from picture j's [rad], by the compass."""
+        if self.appearance is None or len(i) == 0:
+            return np.zeros(len(i))
+        return compass(self.appearances[i], self.appearances[j], self.appearance)[1]
 
 
 @dataclass
@@ -164,12 +178,19 @@ def candidate_matches(data: MapInput, settings: MapSettings) -> tuple[np.ndarray
                (np.abs(rows[:, None] - index[None, :]) <= settings.exclude_steps)
         squared[near] = np.inf
 
-    found, distances = nearest(data.appearances, data.appearances, settings.neighbours + 1, exclude=exclude,
-                               block=512)
+    searched = data.searched
+    wanted = max(settings.neighbours, settings.compass_neighbours if data.appearance is not None else 0)
+    found, distances = nearest(searched, searched, wanted + 1, exclude=exclude, block=512)
     i = np.repeat(index, found.shape[1])
     j = found.ravel()
     d = distances.ravel()
-    keep = np.isfinite(d) & (d <= settings.match_distance) & (i != j)
+    rank = np.tile(np.arange(found.shape[1]), len(index))
+    keep = np.isfinite(d) & (i != j) & (d <= settings.match_distance) & (rank <= settings.neighbours)
+    if data.appearance is not None and data.appearance.strip_length:
+        # Views a few tens of degrees apart at one spot: far in PHOG, close in the compass.
+        others = np.flatnonzero(np.isfinite(d) & (i != j) & ~keep)
+        turned = compass(data.appearances[i[others]], data.appearances[j[others]], data.appearance)[0]
+        keep[others[turned <= settings.compass_distance]] = True
     i, j, d = i[keep], j[keep], d[keep]
     low, high = np.minimum(i, j), np.maximum(i, j)
     key = low * len(segment) + high
@@ -184,10 +205,11 @@ def build_pose_map(data: MapInput, settings: MapSettings = MapSettings(), report
     if n == 0:
         raise LearningError("no pictures to make a map of")
     mi, mj, md = candidate_matches(data, settings)
-    partners: list[list[int]] = [[] for _ in range(n)]
-    for a, b in zip(mi, mj):
-        partners[a].append(b)
-        partners[b].append(a)
+    turn = data.turns(mi, mj)
+    partners: list[dict[int, float]] = [{} for _ in range(n)]  # partner -> this picture's turn from it
+    for a, b, t in zip(mi, mj, turn):
+        partners[a][b] = t
+        partners[b][a] = -t
     poses = np.zeros((n, 3))
     placed = np.zeros(n, dtype=bool)
     segments = [np.flatnonzero(data.segment == s) for s in np.unique(data.segment)]
@@ -218,7 +240,7 @@ def build_pose_map(data: MapInput, settings: MapSettings = MapSettings(), report
         report(f"{unplaced} of {n} pictures match nothing in the map and are left out of it "
                f"(a place the other runs never saw)")
     _advance(progress, unplaced)
-    result_poses, inliers, iterations = _relax_all(data, poses, placed, mi, mj, settings, anchor)
+    result_poses, inliers, iterations = _relax_all(data, poses, placed, mi, mj, turn, settings, anchor)
     return PoseMapResult(result_poses, placed, inliers, len(mi), iterations)
 
 
@@ -236,8 +258,9 @@ def _place_window(rows: np.ndarray, data: MapInput, partners, poses: np.ndarray,
     if previous >= 0 and data.segment[previous] == data.segment[rows[0]] and placed[previous]:
         transform = compose(poses[previous], inverse(odom[previous]))
     matches = [(i, j) for i in rows for j in partners[i] if placed[j]]
+    turn = {(i, j): partners[i][j] for i, j in matches}
     if transform is None:
-        transform = _vote(matches, odom, poses, settings)
+        transform = _vote(matches, [turn[m] for m in matches], odom, poses, settings)
         if transform is None:
             return False
         previous = -1
@@ -257,13 +280,19 @@ def _place_window(rows: np.ndarray, data: MapInput, partners, poses: np.ndarray,
         factors.add([local[int(previous)]], [local[int(rows[0])]], step,
                     odometry_sigmas(step, data.blocked[[previous]], settings), robust=False)
     if inlier:
-        factors.add([local[j] for _, j in inlier], [local[i] for i, _ in inlier], np.zeros(3),
-                    _same_place_sigma(settings), robust=True)
+        factors.add([local[j] for _, j in inlier], [local[i] for i, _ in inlier],
+                    _same_place([turn[m] for m in inlier]), _same_place_sigma(settings), robust=True)
     fixed = list(range(len(rows), len(window_poses))) if fixed_rows else [0]
     relaxed = relax(window_poses, factors, fixed=fixed).poses
     poses[rows] = relaxed[:len(rows)]
     placed[rows] = True
     return True
+
+
+def _same_place(turns) -> np.ndarray:
+    """Two matched pictures: taken at one spot, the second turned by ``turns`` from the first."""
+    turns = np.asarray(turns, dtype=np.float64)
+    return np.column_stack([np.zeros(len(turns)), np.zeros(len(turns)), turns])
 
 
 def _same_place_sigma(settings: MapSettings) -> np.ndarray:
@@ -276,20 +305,21 @@ def _agrees(pose: np.ndarray, other: np.ndarray, settings: MapSettings) -> bool:
             and abs(float(wrap(pose[2] - other[2]))) <= math.radians(settings.gate_deg))
 
 
-def _vote(matches, odom: np.ndarray, poses: np.ndarray, settings: MapSettings):
+def _vote(matches, turns, odom: np.ndarray, poses: np.ndarray, settings: MapSettings):
     """The odometry-frame -> map transform most matches agree on, or None."""
     if len(matches) < settings.min_votes:
         return None
     i = np.array([m[0] for m in matches])
     j = np.array([m[1] for m in matches])
-    transforms = compose(poses[j], inverse(odom[i]))
+    seen_from = compose(poses[j], _same_place(turns))  # where each match puts picture i
+    transforms = compose(seen_from, inverse(odom[i]))
     # Agreement is judged where it matters: at the window's pictures.
     centre = odom[i]
     best, best_votes = None, 0
     for t in transforms:
         predicted = compose(t, centre)
-        close = (np.hypot(predicted[:, 0] - poses[j, 0], predicted[:, 1] - poses[j, 1]) <= settings.vote_mm) & \
-                (np.abs(wrap(predicted[:, 2] - poses[j, 2])) <= math.radians(settings.vote_deg))
+        close = (np.hypot(predicted[:, 0] - seen_from[:, 0], predicted[:, 1] - seen_from[:, 1]) <= settings.vote_mm) & \
+                (np.abs(wrap(predicted[:, 2] - seen_from[:, 2])) <= math.radians(settings.vote_deg))
         votes = int(close.sum())
         if votes > best_votes:
             best, best_votes = t, votes
@@ -299,7 +329,7 @@ def _vote(matches, odom: np.ndarray, poses: np.ndarray, settings: MapSettings):
 
 
 def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.ndarray, mj: np.ndarray,
-               settings: MapSettings, anchor: int) -> tuple[np.ndarray, np.ndarray, int]:
+               turn: np.ndarray, settings: MapSettings, anchor: int) -> tuple[np.ndarray, np.ndarray, int]:
     rows = np.flatnonzero(placed)
     local = np.full(len(poses), -1, dtype=np.int64)
     local[rows] = np.arange(len(rows))
@@ -307,7 +337,7 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
     steps = relative(data.odometry[consecutive], data.odometry[consecutive + 1])
     sigmas = odometry_sigmas(steps, data.blocked[consecutive], settings)
     both = placed[mi] & placed[mj]
-    mi, mj = mi[both], mj[both]
+    mi, mj, turn = mi[both], mj[both], turn[both]
     current = poses[rows].copy()
     iterations = 0
     kept = np.zeros((0, 2), dtype=np.int64)
@@ -315,7 +345,8 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
         gate = _gate(current[local[mi]], current[local[mj]], settings)
         factors = Factors()
         factors.add(local[consecutive], local[consecutive + 1], steps, sigmas, robust=False)
-        factors.add(local[mj[gate]], local[mi[gate]], np.zeros(3), _same_place_sigma(settings), robust=True)
+        factors.add(local[mj[gate]], local[mi[gate]], _same_place(turn[gate]), _same_place_sigma(settings),
+                    robust=True)
         result = relax(current, factors, fixed=(int(local[anchor]),))
         current = result.poses
         iterations += result.iterations

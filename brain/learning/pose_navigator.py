@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from brain.learning.errors import LearningError
-from brain.learning.place_recognition import nearest
+from brain.learning.place_recognition import compass, nearest, phog_part, thumbnail_part
 from brain.learning.policy import choose_action
 from brain.learning.pose_belief import ParticleFilter, weighted_modes
 from brain.learning.pose_graph import compose, relative, wrap
@@ -95,12 +95,13 @@ class PoseNavigator:
                  place_sigma_mm: float = 250.0, place_sigma_deg: float = 15.0,
                  motion_fraction: float = 0.06, motion_floor_mm: float = 20.0, motion_floor_deg: float = 2.0,
                  resetting: float = 0.03, arrive_mm: float = 350.0, arrive_deg: float = 40.0,
-                 picture_arrive_deg: float = 60.0,
+                 picture_arrive_deg: float = 90.0,
                  arrive_confidence: float = 0.6, goal_match: float | None = 2.5, goal_hypotheses: int = 4,
                  goal_sharpness: float = 4.0,
                  qmdp: bool = False,
                  goal_value: float = 100.0, discount: float = 0.95,
-                 learn: bool = True, learn_confidence: float = 0.5) -> None:
+                 learn: bool = True, learn_confidence: float = 0.5, use_compass: bool = True,
+                 compass_sigma: float = 0.05) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -132,6 +133,8 @@ class PoseNavigator:
         self._goal_appearance: np.ndarray | None = None
         self._last_weighted: np.ndarray | None = None
         self.learn = learn
+        self.use_compass = bool(use_compass)
+        self.compass_sigma = float(compass_sigma)
         self.learn_confidence = float(learn_confidence)
         self._weighted = _weighted(model.appearances, model)
         self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
@@ -168,10 +171,17 @@ class PoseNavigator:
             raise LearningError(f"the goal picture matches no training picture well (best distance {best:.2f}); "
                                 f"take it where the robot was trained")
         sharp_poses, sharp_weights, _ = self._matches(appearance, count=2 * self.matches, sharpen=True)
-        first = weighted_modes(sharp_poses, sharp_weights, self.place_sigma, 1)[0]
-        others = [m for m in weighted_modes(poses, weights, self.place_sigma, self.goal_hypotheses)
-                  if not (math.hypot(m[0] - first[0], m[1] - first[1]) <= 2 * self.place_sigma[0]
-                          and abs(float(wrap(m[2] - first[2]))) <= 2 * self.place_sigma[1])]
+        found = [weighted_modes(sharp_poses, sharp_weights, self.place_sigma, self.goal_hypotheses)]
+        if self.use_compass and self.model.appearance.strip_length:
+            found.insert(0, weighted_modes(*self._compass_matches(appearance, 2 * self.matches), self.place_sigma,
+                                           self.goal_hypotheses))
+        found.append(weighted_modes(poses, weights, self.place_sigma, self.goal_hypotheses))
+        first = found[0][0]
+        others = []
+        for mode in (m for modes in found for m in modes):
+            if not any(math.hypot(mode[0] - o[0], mode[1] - o[1]) <= 2 * self.place_sigma[0]
+                       and abs(float(wrap(mode[2] - o[2]))) <= 2 * self.place_sigma[1] for o in [first] + others):
+                others.append(mode)
         self._hypotheses = [first] + others[:self.goal_hypotheses - 1]
         # A goal place's heading comes from pictures taken near it, often tens of
         # degrees off; the goal picture itself judges the heading at arrival.
@@ -348,13 +358,35 @@ class PoseNavigator:
                                        self._goal_weighted, count or self.matches)
             d = distances[0].astype(np.float64)
             weights = np.exp(-0.5 * (d ** 2 - d.min() ** 2)) + 1e-12
-            return self.model.poses[found[0]], weights, float(d[0])
+            return self._turned(appearance, found[0]), weights, float(d[0])
         weighted = _weighted(appearance[None], self.model)
         self._last_weighted = weighted[0]
         found, distances = nearest(weighted, self._weighted, count or self.matches, reference_sq=self._weighted_sq)
         d = distances[0].astype(np.float64)
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
-        return self.model.poses[found[0]], weights, float(d[0])
+        return self._turned(appearance, found[0]), weights, float(d[0])
+
+    def _compass_matches(self, appearance: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """Poses (turned by the compass) and weights of the ``count`` training
+        pictures whose strips agree best with this one at any sideways shift: a
+        goal picture taken a few tens of degrees from every training picture
+        there still finds its place. Every training picture is compared, once
+        per goal."""
+        distance, turn = compass(appearance, self.model.appearances, self.model.appearance)
+        found = np.argsort(distance, kind="stable")[:count]
+        poses = self.model.poses[found].copy()
+        poses[:, 2] = wrap(poses[:, 2] + turn[found])
+        weights = np.exp(-0.5 * ((distance[found] - distance[found].min()) / self.compass_sigma) ** 2) + 1e-12
+        return poses, weights
+
+    def _turned(self, appearance: np.ndarray, found: np.ndarray) -> np.ndarray:
+        """The poses of training pictures ``found``, each turned by how far the
+        compass says this picture's camera is turned from that one's."""
+        poses = self.model.poses[found].copy()
+        if self.use_compass:
+            _, turn = compass(appearance, self.model.appearances[found], self.model.appearance)
+            poses[:, 2] = wrap(poses[:, 2] + turn)
+        return poses
 
     def _likelihood(self, poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
         particles = self.filter.poses
@@ -405,8 +437,8 @@ class PoseNavigator:
 def _weighted(appearances: np.ndarray, model: PoseModel, phog_sharpness: float = 1.0) -> np.ndarray:
     """Appearances with each half divided by its same-spot scale: one distance
     then weighs PHOG and thumbnail by how much each varies at one spot."""
-    length = model.appearance.phog.descriptor_length
     phog_scale, thumbnail_scale = model.match_scales
     phog_scale /= phog_sharpness
-    return np.ascontiguousarray(np.hstack([appearances[:, :length] / phog_scale,
-                                           appearances[:, length:] / thumbnail_scale]), dtype=np.float32)
+    return np.ascontiguousarray(np.hstack([phog_part(appearances, model.appearance) / phog_scale,
+                                           thumbnail_part(appearances, model.appearance) / thumbnail_scale]),
+                                dtype=np.float32)
