@@ -7,6 +7,7 @@ mistyped key is an error naming the file and the key, never silently ignored.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, get_type_hints
@@ -133,8 +134,7 @@ def _check_value(key: str, value: Any, kind: type, where: str) -> Any:
             raise ConfigError(f"{where}: {key}: expected true or false, got {value!r}")
         return value
     if kind in (int, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}: {key}: expected a number, got {value!r}")
+        value = _number(key, value, where)
         if kind is int and value != int(value):
             raise ConfigError(f"{where}: {key}: expected a whole number, got {value!r}")
         value = kind(value)
@@ -163,6 +163,22 @@ def _check_value(key: str, value: Any, kind: type, where: str) -> Any:
             raise ConfigError(f"{where}: {key}: expected a mapping, got {value!r}")
         return value
     raise AssertionError(kind)
+
+
+def _number(key: str, value: Any, where: str) -> int | float:
+    """A finite number; YAML 1.1 reads ``1e9`` (no dot) as a string, so a string
+    that spells a number is taken as that number."""
+    given = value
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            pass
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{where}: {key}: expected a number, got {given!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{where}: {key}: expected a finite number, got {given!r}")
+    return value
 
 
 def _build_section(cls: type, values: Any, name: str, where: str):
@@ -200,6 +216,10 @@ def load_config(path: str | Path | None) -> BrainConfig:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the config ({exc.strerror}); see brain/robot-brain.example.yaml") from exc
+    except UnicodeDecodeError as exc:
+        line = text_line_of(exc.object, exc.start)
+        raise ConfigError(f"{path}:{line}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x}); "
+                          f"save the config as UTF-8") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -207,6 +227,11 @@ def load_config(path: str | Path | None) -> BrainConfig:
         line = f":{mark.line + 1}" if mark else ""
         raise ConfigError(f"{path}{line}: not valid YAML ({getattr(exc, 'problem', exc)})") from None
     return config_from_dict(data, str(path))
+
+
+def text_line_of(data: bytes, offset: int) -> int:
+    """The 1-based line of byte ``offset`` in ``data``."""
+    return data.count(b"\n", 0, offset) + 1
 
 
 def example_config_path() -> Path:
