@@ -4,8 +4,9 @@ The thesis's training pipeline (4.3.1) after data gathering: every picture's PHO
 vector (parallel, cached), clustering into states, and the transition counts
 C(s, a, s') from consecutive log rows -- the row's picture state, the row's action,
 the next row's picture state -- within each dataset (a transition never crosses
-from one day's run into another's, nor over a picture left out as bad or a gap in
-the sequence numbers left by a crash). Enforced actions ("obstacle") are counted
+from one day's run into another's, nor from one writer session into the next (a
+restart), nor over a picture left out as bad or a gap in the sequence numbers left
+by a crash). Enforced actions ("obstacle") are counted
 like chosen ones; the navigator just never chooses them.
 
 ``build_pose_model`` is the other learner over the same datasets: appearances
@@ -41,7 +42,7 @@ from brain.learning.pose_model import PoseModel
 from brain.learning.pose_navigator import BLOCKED_OUTCOMES
 from brain.learning.states import METHODS, cluster_states, estimate_cluster_count
 from brain.learning.transitions import TransitionCounts
-from memory.dataset import Dataset, DatasetError
+from memory.dataset import Dataset, DatasetError, Record
 
 # progress(label, total) -> a context manager whose value is advance(n).
 Progress = Callable[[str, int], ContextManager[Callable[[int], None]]]
@@ -139,8 +140,7 @@ def build_model(datasets: Sequence[Dataset], options: ProcessOptions,
         for dataset in datasets:
             n = len(dataset.records)
             states = labels[offset:offset + n]
-            seqs = np.array([r.seq for r in dataset.records], dtype=np.int64)
-            steps = (states[:-1] >= 0) & (states[1:] >= 0) & (np.diff(seqs) == 1)
+            steps = (states[:-1] >= 0) & (states[1:] >= 0) & _follows(dataset.records)
             taken = np.array([action_index[r.action] for r in dataset.records[:-1]],
                              dtype=np.int64)
             counts.add_many(states[:-1][steps], taken[steps], states[1:][steps])
@@ -184,6 +184,14 @@ def _described(datasets: Sequence[Dataset], settings, label: str, options: Proce
     if options.on_bad == "skip":
         return (records, *extracted)
     return records, extracted, np.arange(len(records))
+
+
+def _follows(records: Sequence[Record]) -> np.ndarray:
+    """(N - 1,) whether each row's next row is the picture its action led to: the
+    next sequence number in the same writer session."""
+    seqs = np.array([r.seq for r in records], dtype=np.int64)
+    sessions = np.array([r.session for r in records], dtype=np.int64)
+    return (np.diff(seqs) == 1) & (sessions[1:] == sessions[:-1])
 
 
 def _enforced(options: ProcessOptions, actions: Sequence[str]) -> tuple[str, ...]:
@@ -259,7 +267,8 @@ def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
     odometry = np.array([(r.odom_x_mm, r.odom_y_mm, np.radians(r.odom_theta_deg)) for r in kept_records])
     taken = np.array([action_index[r.action] for r in kept_records], dtype=np.int64)
     blocked = np.array([r.outcome in BLOCKED_OUTCOMES for r in kept_records])
-    segment = segments_of(dataset_of, seqs)
+    sessions = np.array([r.session for r in kept_records], dtype=np.int64)
+    segment = segments_of(dataset_of, seqs, sessions)
     moving = np.zeros(len(segment), dtype=bool)
     for s in np.unique(segment):
         rows = segment == s

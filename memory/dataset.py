@@ -3,81 +3,41 @@
 Format (documented in the README so any robot or camera can produce one)::
 
     DATASET/
-      log.csv          seq,timestamp_s,picture,action,odom_x_mm,odom_y_mm,odom_theta_deg,outcome
+      log.csv          seq,timestamp_s,picture,action,odom_x_mm,odom_y_mm,odom_theta_deg,outcome,session
       pictures/000001.png ...
       labels.csv       optional: picture,label (hand-labelled places, for evaluation)
 
 Each row holds the picture taken *before* the action, the action's name (any
-string: action names are data), the odometry pose when the picture was taken and
-how the action ended (``done``, ``timeout``, ``stalled``, ``obstacle``, or anything
-else a robot reports). The picture file is written first, then the row, flushed
-and fsynced: a killed process loses at most the record in flight, and reopening a
-dataset appends to it. Several datasets (days, automatic and manual runs) merge by
-reading them together; a transition never crosses from one dataset into another.
+string: action names are data), the odometry pose when the picture was taken, how
+the action ended (``done``, ``timeout``, ``stalled``, ``obstacle``, or anything
+else a robot reports) and the writer session it was recorded in (the column is
+optional: a log without it is one session, 0). The picture file is written first,
+then the row, flushed and fsynced: a killed process loses at most the record in
+flight, and reopening a dataset repairs a torn last line and appends to it in a
+new session (``memory.dataset_writer``). Several datasets (days, automatic and
+manual runs) merge by reading them together; a transition never crosses from one
+dataset into another, nor from one session into the next.
 """
 
 from __future__ import annotations
 
 import csv
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Sequence
+from typing import Callable, Iterable
 
 import cv2
 import numpy as np
 
-LOG_FILE = "log.csv"
-LABELS_FILE = "labels.csv"
-PICTURES_DIR = "pictures"
-LOG_COLUMNS = (
-    "seq",
-    "timestamp_s",
-    "picture",
-    "action",
-    "odom_x_mm",
-    "odom_y_mm",
-    "odom_theta_deg",
-    "outcome",
-)
-KNOWN_OUTCOMES = ("done", "timeout", "stalled", "obstacle")
+from memory.dataset_format import (KNOWN_OUTCOMES, LABELS_FILE, LEGACY_LOG_COLUMNS, LOG_COLUMNS, LOG_FILE,
+                                   PICTURES_DIR, DatasetError, Record, columns_of_header, fields_of, parse_row,
+                                   split_lines)
+from memory.dataset_writer import DatasetWriter, PendingRecord
 
-
-class DatasetError(Exception):
-    """A dataset that cannot be read or written; the message names file and row."""
-
-
-@dataclass(frozen=True)
-class Record:
-    dataset: Path
-    row: int  # line number in log.csv (the header is line 1)
-    seq: int
-    timestamp_s: float
-    picture: str  # relative to the dataset folder
-    action: str
-    odom_x_mm: float
-    odom_y_mm: float
-    odom_theta_deg: float
-    outcome: str
-
-    @property
-    def picture_path(self) -> Path:
-        return self.dataset / self.picture
-
-    @property
-    def where(self) -> str:
-        return f"{self.dataset / LOG_FILE}:{self.row}"
-
-
-@dataclass(frozen=True)
-class PendingRecord:
-    """A picture already on disk whose action has not ended yet."""
-
-    seq: int
-    timestamp_s: float
-    picture: str
-    odom_pose: tuple[float, float, float]
+__all__ = ["KNOWN_OUTCOMES", "LABELS_FILE", "LEGACY_LOG_COLUMNS", "LOG_COLUMNS", "LOG_FILE", "PICTURES_DIR",
+           "Dataset", "DatasetError", "DatasetWriter", "PendingRecord", "Record", "load_picture", "read_dataset",
+           "read_datasets", "read_labels", "write_labels"]
 
 
 @dataclass
@@ -88,111 +48,6 @@ class Dataset:
 
     def __len__(self) -> int:
         return len(self.records)
-
-
-class DatasetWriter:
-    """Appends records to a dataset folder, creating it if needed."""
-
-    def __init__(self, folder: str | os.PathLike, image_ext: str = "png") -> None:
-        self.folder = Path(folder)
-        self.image_ext = image_ext.lstrip(".")
-        try:
-            (self.folder / PICTURES_DIR).mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise DatasetError(f"{self.folder}: cannot create the dataset folder ({exc.strerror})") from exc
-        self._log_path = self.folder / LOG_FILE
-        self._next_seq = self._last_seq() + 1
-        new_file = not self._log_path.exists() or self._log_path.stat().st_size == 0
-        self._log = open(self._log_path, "a", newline="", encoding="utf-8")
-        self._csv = csv.writer(self._log)
-        if new_file:
-            self._csv.writerow(LOG_COLUMNS)
-            self._sync()
-
-    def _last_seq(self) -> int:
-        if not self._log_path.exists():
-            return 0
-        last = 0
-        with open(self._log_path, newline="", encoding="utf-8") as handle:
-            for row in csv.reader(handle):
-                if row and row[0].isdigit():
-                    last = max(last, int(row[0]))
-        # A picture written just before a crash has no row; never reuse its number.
-        for picture in (self.folder / PICTURES_DIR).glob("*"):
-            if picture.stem.isdigit():
-                last = max(last, int(picture.stem))
-        return last
-
-    def __len__(self) -> int:
-        return self._next_seq - 1
-
-    def begin(
-        self, image_bgr: np.ndarray, timestamp_s: float, odom_pose: Sequence[float]
-    ) -> PendingRecord:
-        seq = self._next_seq
-        self._next_seq += 1
-        picture = f"{PICTURES_DIR}/{seq:06d}.{self.image_ext}"
-        path = self.folder / picture
-        tmp = path.with_name(path.name + ".tmp." + self.image_ext)
-        if not cv2.imwrite(str(tmp), image_bgr):
-            raise DatasetError(f"{path}: cannot write the picture (disk full or unwritable folder?)")
-        os.replace(tmp, path)
-        x, y, theta = (float(v) for v in odom_pose)
-        return PendingRecord(seq, float(timestamp_s), picture, (x, y, theta))
-
-    def finish(self, pending: PendingRecord, action: str, outcome: str) -> Record:
-        if not action or any(c in action for c in ",\n\r"):
-            raise DatasetError(f"{self._log_path}: action name {action!r} must be non-empty, without commas or newlines")
-        x, y, theta = pending.odom_pose
-        row = [
-            pending.seq,
-            f"{pending.timestamp_s:.3f}",
-            pending.picture,
-            action,
-            f"{x:.1f}",
-            f"{y:.1f}",
-            f"{theta:.2f}",
-            outcome,
-        ]
-        self._csv.writerow(row)
-        self._sync()
-        return Record(self.folder, -1, pending.seq, pending.timestamp_s, pending.picture,
-                      action, x, y, theta, outcome)
-
-    def record(self, image_bgr, timestamp_s, odom_pose, action, outcome) -> Record:
-        return self.finish(self.begin(image_bgr, timestamp_s, odom_pose), action, outcome)
-
-    def _sync(self) -> None:
-        self._log.flush()
-        os.fsync(self._log.fileno())
-
-    def close(self) -> None:
-        if not self._log.closed:
-            self._sync()
-            self._log.close()
-
-    def __enter__(self) -> "DatasetWriter":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
-def _parse_row(folder: Path, line_no: int, row: list[str]) -> Record:
-    where = f"{folder / LOG_FILE}:{line_no}"
-    if len(row) != len(LOG_COLUMNS):
-        raise DatasetError(f"{where}: expected {len(LOG_COLUMNS)} fields, got {len(row)} (truncated line?)")
-    seq, ts, picture, action, x, y, theta, outcome = row
-    try:
-        values = int(seq), float(ts), float(x), float(y), float(theta)
-    except ValueError:
-        raise DatasetError(f"{where}: seq, timestamp_s and odometry must be numbers") from None
-    if not all(math.isfinite(v) for v in values[1:]):
-        raise DatasetError(f"{where}: timestamp and odometry must be finite numbers")
-    if not picture or not action or not outcome:
-        raise DatasetError(f"{where}: picture, action and outcome must not be empty")
-    return Record(folder, line_no, values[0], values[1], picture, action,
-                  values[2], values[3], values[4], outcome)
 
 
 def read_dataset(
@@ -220,19 +75,19 @@ def read_dataset(
             report(message)
 
     try:
-        with open(log_path, newline="", encoding="utf-8") as handle:
-            rows = list(csv.reader(handle))
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise DatasetError(f"{log_path}: cannot read the log ({exc})") from exc
-    if not rows or tuple(h.strip() for h in rows[0]) != LOG_COLUMNS:
-        raise DatasetError(f"{log_path}:1: header must be {','.join(LOG_COLUMNS)}")
-    for line_no, row in enumerate(rows[1:], start=2):
-        if not row:
+        data = log_path.read_bytes()
+    except OSError as exc:
+        raise DatasetError(f"{log_path}: cannot read the log ({exc.strerror})") from exc
+    lines, torn = split_lines(data)
+    columns = columns_of_header(lines[0] if lines else b"", log_path)
+    for line_no, line in enumerate(lines[1:], start=2):
+        if not line:
             continue
         try:
-            record = _parse_row(folder, line_no, row)
+            record = parse_row(folder, line_no, fields_of(line, f"{log_path}:{line_no}"), columns)
         except DatasetError as exc:
-            problem(str(exc))
+            cut = " (the last row, cut mid-write: the next recording into this dataset drops it)"
+            problem(str(exc) + (cut if torn and line_no == len(lines) else ""))
             continue
         if not record.picture_path.is_file():
             problem(f"{record.where}: picture {record.picture_path} is missing")

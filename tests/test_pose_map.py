@@ -27,6 +27,14 @@ def _map_input(walks, appearance, blind=()):
     return MapInput(appearance(truth), odometry, segment, actions, blocked), truth
 
 
+def test_segments_start_at_every_dataset_session_and_seq_jump():
+    dataset = np.array([0, 0, 0, 0, 0, 0, 1, 1])
+    seqs = np.array([1, 2, 3, 4, 6, 7, 1, 2])
+    sessions = np.array([1, 1, 2, 2, 2, 2, 2, 2])
+    assert segments_of(dataset, seqs, sessions).tolist() == [0, 0, 1, 1, 2, 2, 3, 3]
+    assert segments_of(dataset, seqs).tolist() == [0, 0, 0, 0, 1, 1, 2, 2]
+
+
 def test_one_wander_is_mapped_closer_to_the_truth_than_its_odometry():
     appearance = Appearance(seed=1)
     walk = wander(600, seed=2)

@@ -63,7 +63,7 @@ def hand_counted(model, folders):
         records = read_dataset(folder).records
         states = model.quantizer.assign(extractor.extract(records))
         for now, then, s, s2 in zip(records, records[1:], states, states[1:]):
-            if then.seq == now.seq + 1:
+            if then.seq == now.seq + 1 and then.session == now.session:
                 expected[model.counts.action_index(now.action) * model.n_states + s, s2] += 1
     return expected
 
@@ -88,6 +88,27 @@ def test_process_writes_a_model_the_navigator_loads(two_days, tmp_path):
     navigator.set_goal_picture(place_picture(3, np.random.default_rng(9)))
     navigator.observe(place_picture(0, np.random.default_rng(10)))
     assert navigator.next_action().name in MOVES
+
+
+def test_a_restart_inside_a_dataset_is_a_boundary_no_transition_crosses(tmp_path):
+    from brain.learning.model_store import load_pose_model
+
+    day1, day2 = tmp_path / "day1", tmp_path / "day2"
+    record_walk(day1, 12, seed=1)
+    record_walk(day1, 12, seed=4)  # the brain restarted at the start place: seq continues 13..24
+    record_walk(day2, 10, seed=2)
+    records = read_dataset(day1).records
+    assert [r.seq for r in records] == list(range(1, 25))
+    assert [r.session for r in records] == [1] * 12 + [2] * 12
+    result = CliRunner().invoke(process, [str(day1), str(day2), "-o", str(tmp_path / "model"),
+                                          "--method", "kmeans", "--clusters", "4", "--seed", "3"],
+                                catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert "transitions  31 over" in result.output, result.output  # 11 + 11 + 9: none from row 12 to row 13
+    model = load_model(tmp_path / "model", expected_settings=PhogSettings())
+    assert np.array_equal(model.counts.stacked_counts().toarray(), hand_counted(model, (day1, day2)))
+    pose_model = load_pose_model(tmp_path / "model")
+    assert pose_model.provenance["segments"] == 3  # day1 before and after the restart, day2
 
 
 def test_auto_cluster_count_from_area_and_step(two_days, tmp_path):

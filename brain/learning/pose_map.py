@@ -108,12 +108,14 @@ class PoseMapResult:
     iterations: int
 
 
-def segments_of(dataset_ids: np.ndarray, seqs: np.ndarray) -> np.ndarray:
-    """Segment ids: a new segment at every new dataset and every jump in seq."""
+def segments_of(dataset_ids: np.ndarray, seqs: np.ndarray, sessions: np.ndarray | None = None) -> np.ndarray:
+    """Segment ids: a new segment at every new dataset, every new writer session
+    (a restart: the robot may stand elsewhere) and every jump in seq."""
     dataset_ids = np.asarray(dataset_ids)
     seqs = np.asarray(seqs)
+    sessions = np.zeros(len(seqs), dtype=np.int64) if sessions is None else np.asarray(sessions)
     new = np.ones(len(seqs), dtype=bool)
-    new[1:] = (dataset_ids[1:] != dataset_ids[:-1]) | (np.diff(seqs) != 1)
+    new[1:] = (dataset_ids[1:] != dataset_ids[:-1]) | (sessions[1:] != sessions[:-1]) | (np.diff(seqs) != 1)
     return np.cumsum(new) - 1
 
 

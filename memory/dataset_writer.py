@@ -1,0 +1,242 @@
+"""Appending to a dataset: the picture file first, then its log row, flushed and
+fsynced, so a killed process loses at most the record in flight.
+
+Opening a dataset that already has a log repairs what a kill can leave and makes
+the log ready for this session's rows:
+
+- a *torn last line* (no line end: the process died while writing it) is dropped,
+  unless it is a whole row (every field there and readable); its picture stays on
+  disk without a row, like the picture of an action that never ended, and its
+  sequence number is never used again;
+- a log of the older format (no ``session`` column) is rewritten, atomically, with
+  every old row in session 0;
+- this writer's rows carry the next session number: a restart inside one dataset
+  is a boundary no transition crosses.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import cv2
+import numpy as np
+
+from memory.dataset_format import (LEGACY_LOG_COLUMNS, LOG_COLUMNS, LOG_FILE, PICTURES_DIR, WRITTEN_OUTCOMES,
+                                   DatasetError, Record, columns_of_header, fields_of, parse_row, split_lines)
+
+log = logging.getLogger("memory.dataset")
+
+
+@dataclass(frozen=True)
+class PendingRecord:
+    """A picture already on disk whose action has not ended yet."""
+
+    seq: int
+    timestamp_s: float
+    picture: str
+    odom_pose: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class LogState:
+    """What an existing log holds: its data rows (good or bad), the highest sequence
+    number and the highest session in it."""
+
+    rows: int = 0
+    last_seq: int = 0
+    last_session: int = 0
+
+
+class DatasetWriter:
+    """Appends records to a dataset folder, creating it if needed; ``session`` is
+    this writer's session number, ``repairs`` what opening the log fixed."""
+
+    def __init__(self, folder: str | os.PathLike, image_ext: str = "png") -> None:
+        self.folder = Path(folder)
+        self.image_ext = image_ext.lstrip(".")
+        try:
+            (self.folder / PICTURES_DIR).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise DatasetError(f"{self.folder}: cannot create the dataset folder ({exc.strerror})") from exc
+        self._log_path = self.folder / LOG_FILE
+        self.repairs: list[str] = []
+        state = prepare_log(self._log_path, self.repairs)
+        for message in self.repairs:
+            log.warning("%s", message)
+        self.session = state.last_session + 1
+        self._rows = state.rows
+        self._next_seq = max(state.last_seq, _last_picture_seq(self.folder / PICTURES_DIR)) + 1
+        new_file = not self._log_path.exists() or self._log_path.stat().st_size == 0
+        self._log = open(self._log_path, "a", newline="", encoding="utf-8")
+        self._csv = csv.writer(self._log)
+        if new_file:
+            self._csv.writerow(LOG_COLUMNS)
+            self._sync()
+
+    def __len__(self) -> int:
+        """Rows in the log (a picture whose row was never written is no record)."""
+        return self._rows
+
+    def begin(
+        self, image_bgr: np.ndarray, timestamp_s: float, odom_pose: Sequence[float]
+    ) -> PendingRecord:
+        seq = self._next_seq
+        self._next_seq += 1
+        picture = f"{PICTURES_DIR}/{seq:06d}.{self.image_ext}"
+        path = self.folder / picture
+        tmp = path.with_name(path.name + ".tmp." + self.image_ext)
+        if not cv2.imwrite(str(tmp), image_bgr):
+            raise DatasetError(f"{path}: cannot write the picture (disk full or unwritable folder?)")
+        os.replace(tmp, path)
+        x, y, theta = (float(v) for v in odom_pose)
+        return PendingRecord(seq, float(timestamp_s), picture, (x, y, theta))
+
+    def finish(self, pending: PendingRecord, action: str, outcome: str) -> Record:
+        if not action or any(c in action for c in ",\n\r"):
+            raise DatasetError(f"{self._log_path}: action name {action!r} must be non-empty, without commas or newlines")
+        x, y, theta = pending.odom_pose
+        row = [
+            pending.seq,
+            f"{pending.timestamp_s:.3f}",
+            pending.picture,
+            action,
+            f"{x:.1f}",
+            f"{y:.1f}",
+            f"{theta:.2f}",
+            outcome,
+            self.session,
+        ]
+        self._csv.writerow(row)
+        self._sync()
+        self._rows += 1
+        return Record(self.folder, -1, pending.seq, pending.timestamp_s, pending.picture,
+                      action, x, y, theta, outcome, self.session)
+
+    def record(self, image_bgr, timestamp_s, odom_pose, action, outcome) -> Record:
+        return self.finish(self.begin(image_bgr, timestamp_s, odom_pose), action, outcome)
+
+    def _sync(self) -> None:
+        self._log.flush()
+        os.fsync(self._log.fileno())
+
+    def close(self) -> None:
+        if not self._log.closed:
+            self._sync()
+            self._log.close()
+
+    def __enter__(self) -> "DatasetWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def prepare_log(log_path: Path, repairs: list[str]) -> LogState:
+    """Repair a torn last line and upgrade an older log in place; what it holds then.
+    Every change is appended to ``repairs`` as one line naming the file and row."""
+    try:
+        if not log_path.exists() or log_path.stat().st_size == 0:
+            return LogState()
+        data = log_path.read_bytes()
+    except OSError as exc:
+        raise DatasetError(f"{log_path}: cannot read the log ({exc.strerror})") from exc
+    lines, torn = split_lines(data)
+    if torn and len(lines) == 1 and ",".join(LOG_COLUMNS).encode().startswith(lines[0]):
+        _truncate(log_path, 0)  # killed while writing the header: no row yet
+        repairs.append(f"{log_path}:1: the header was cut mid-write; written anew")
+        return LogState()
+    columns = columns_of_header(lines[0], log_path)
+    if torn and len(lines) > 1:
+        lines = _repair_torn_tail(log_path, data, lines, columns, repairs)
+    if columns == LEGACY_LOG_COLUMNS:
+        lines = _add_session_column(log_path, lines)
+        repairs.append(f"{log_path}: the log had no session column; its rows are now session 0")
+    return _state_of(lines[1:])
+
+
+def _repair_torn_tail(log_path: Path, data: bytes, lines: list[bytes], columns: tuple[str, ...],
+                      repairs: list[str]) -> list[bytes]:
+    """A last line without its line end: keep it (ended) if it is a whole row, else
+    cut it off, losing that one record."""
+    line_no = len(lines)
+    where = f"{log_path}:{line_no}"
+    try:
+        record = parse_row(log_path.parent, line_no, fields_of(lines[-1], where), columns)
+        whole = columns == LOG_COLUMNS or record.outcome in WRITTEN_OUTCOMES
+    except DatasetError:
+        whole = False
+    if whole:
+        with open(log_path, "ab") as handle:
+            handle.write(b"\n" if data.endswith(b"\r") else b"\r\n")
+            handle.flush()
+            os.fsync(handle.fileno())
+        return lines
+    start = data.rfind(b"\n") + 1
+    _truncate(log_path, start)
+    torn = lines[-1].decode("utf-8", errors="replace")
+    repairs.append(f"{where}: dropped the last row, cut mid-write ({torn!r}); its picture stays without a row")
+    return lines[:-1]
+
+
+def _add_session_column(log_path: Path, lines: list[bytes]) -> list[bytes]:
+    """Rewrite an older log with the session column (0 on every row), atomically."""
+    upgraded = [",".join(LOG_COLUMNS).encode()] + [line + b",0" if line else line for line in lines[1:]]
+    tmp = log_path.with_name(log_path.name + ".tmp")
+    try:
+        with open(tmp, "wb") as handle:
+            handle.write(b"".join(line + b"\r\n" for line in upgraded))
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, log_path)
+        _sync_folder(log_path.parent)
+    except OSError as exc:
+        raise DatasetError(f"{log_path}: cannot add the session column ({exc.strerror}); "
+                           f"is the dataset folder writable?") from exc
+    return upgraded
+
+
+def _state_of(rows: list[bytes]) -> LogState:
+    last_seq = last_session = count = 0
+    for line in rows:
+        if not line:
+            continue
+        count += 1
+        fields = line.split(b",")
+        if fields[0].isdigit():
+            last_seq = max(last_seq, int(fields[0]))
+        if len(fields) == len(LOG_COLUMNS) and fields[-1].isdigit():
+            last_session = max(last_session, int(fields[-1]))
+    return LogState(count, last_seq, last_session)
+
+
+def _last_picture_seq(pictures: Path) -> int:
+    """A picture written just before a crash has no row; never reuse its number."""
+    return max((int(p.stem) for p in pictures.glob("*") if p.stem.isdigit()), default=0)
+
+
+def _truncate(path: Path, size: int) -> None:
+    try:
+        with open(path, "r+b") as handle:
+            handle.truncate(size)
+            handle.flush()
+            os.fsync(handle.fileno())
+    except OSError as exc:
+        raise DatasetError(f"{path}: cannot repair the log ({exc.strerror}); is it writable?") from exc
+
+
+def _sync_folder(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
