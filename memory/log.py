@@ -29,63 +29,40 @@ When the current file and its pictures exceed ``max_bytes`` the writer closes it
 shifts ``memory.k.sqlite`` to ``memory.k+1.sqlite`` (deleting the oldest and its
 pictures beyond ``keep_files``) and starts a new file. A log has one writer at a time.
 
-This module is the writer; the value encoding is ``memory.log_values`` and the
-read side ``memory.log_archive`` (both re-exported here).
+This module is the writer thread and its queue; the files and their rotation are
+``memory.log_files``, the value encoding ``memory.log_values`` and the read side
+``memory.log_archive`` (re-exported here).
 """
 
 from __future__ import annotations
 
 import os
 import queue
-import re
-import shutil
 import sqlite3
 import threading
 import time
-from contextlib import closing
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Iterator, Mapping
 
-import cv2
 import numpy as np
 
 from memory.clock import Clock, RealClock
 from memory.errors import MemoryStoreError
 from memory.log_archive import (DEFAULT_LOG_PATH, LOG_FORMAT, LogRow, LogRun, MemoryLogArchive, NameSummary,
-                                _check_format, _connect_read, _log_error, rotated_path)
+                                rotated_path)
+from memory.log_files import PICTURES_DIR, RotatingLogFiles
 from memory.log_values import MIN_PICTURE_ELEMENTS, ValueEncoder, decode_value, is_picture
 from memory.store import Entry
 
 __all__ = ["DEFAULT_KEEP_FILES", "DEFAULT_LOG_PATH", "DEFAULT_MAX_BYTES", "LOG_FORMAT", "MIN_PICTURE_ELEMENTS",
-           "LogRow", "LogRun", "MemoryLog", "MemoryLogArchive", "NameSummary", "ValueEncoder", "decode_value",
-           "is_picture", "rotated_path", "wall_offset_s"]
+           "LogRow", "LogRun", "MemoryLog", "MemoryLogArchive", "NameSummary", "PICTURES_DIR", "RotatingLogFiles",
+           "ValueEncoder", "decode_value", "is_picture", "rotated_path", "wall_offset_s"]
 
 DEFAULT_MAX_BYTES = 256 * 1024 * 1024  # [bytes] per file, pictures included
 DEFAULT_KEEP_FILES = 4  # rotated files kept besides the current one
 DEFAULT_MAX_QUEUED_BYTES = 64 * 1024 * 1024  # [bytes] waiting for the writer before append() blocks
 ENTRY_OVERHEAD_BYTES = 256  # [bytes] counted per queued entry besides its arrays
-PICTURES_DIR = "pictures"
 BATCH_ENTRIES = 256  # rows per transaction at most
-
-_SCHEMA = """
-CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
-CREATE TABLE IF NOT EXISTS runs (
-    run INTEGER PRIMARY KEY,
-    started_wall_s REAL NOT NULL,
-    wall_offset_s REAL,
-    clock TEXT NOT NULL
-);
-CREATE TABLE IF NOT EXISTS entries (
-    id INTEGER PRIMARY KEY,
-    run INTEGER NOT NULL,
-    name TEXT NOT NULL,
-    timestamp REAL NOT NULL,
-    kind TEXT NOT NULL,
-    type TEXT NOT NULL,
-    value TEXT NOT NULL
-);
-CREATE INDEX IF NOT EXISTS entries_by_name ON entries (name, run, timestamp);
-"""
 
 
 def wall_offset_s(clock: Clock | None) -> float | None:
@@ -149,13 +126,10 @@ class MemoryLog:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise MemoryStoreError(f"{self.path}: cannot create the log's folder ({exc.strerror})") from exc
-        self._wall_offset_s = wall_offset_s(clock)
-        self._clock_name = type(clock).__name__ if clock is not None else "unknown"
-        self._started_wall_s = time.time()
         self.run = 1 + max((run.run for run in self.archive.runs()), default=0) if self.archive.files() else 1
-        self._pictures_written = 0
-        self._conn, self._generation = self._open_current()
-        self._picture_bytes = _folder_bytes(self._pictures_folder(self._generation))
+        clock_name = type(clock).__name__ if clock is not None else "unknown"
+        self._files = RotatingLogFiles(self.path, self.max_bytes, self.keep_files, self.run, time.time(),
+                                       wall_offset_s(clock), clock_name)
         self.max_queued_bytes = int(max_queued_bytes)  # [bytes]
         self.min_interval_s = dict(min_interval_s or {})  # [s] per name
         self._last_logged_s: dict[str, float] = {}  # [s] per thinned name
@@ -249,112 +223,6 @@ class MemoryLog:
         if self._closed:
             raise MemoryStoreError(f"{self.path}: the memory log is closed; open a new MemoryLog to go on logging")
 
-    # ---- files
-
-    def _pictures_folder(self, generation: int) -> Path:
-        return self.path.parent / PICTURES_DIR / f"{self.path.stem}-{generation:06d}"
-
-    def _open_current(self) -> tuple[sqlite3.Connection, int]:
-        path = self.path
-        if not path.exists() or path.stat().st_size == 0:
-            generation = 1 + max((self._generation_of(p) for p in self.archive.files() if p != path), default=0)
-            self._create_file(generation)
-        try:
-            conn = sqlite3.connect(str(path), isolation_level=None, check_same_thread=False)
-        except sqlite3.Error as exc:
-            raise _log_error(path, exc) from exc
-        try:
-            generation = _check_format(conn, path)
-            conn.execute("PRAGMA synchronous=NORMAL")
-            conn.execute(
-                "INSERT OR REPLACE INTO runs (run, started_wall_s, wall_offset_s, clock) VALUES (?, ?, ?, ?)",
-                (self.run, self._started_wall_s, self._wall_offset_s, self._clock_name),
-            )
-        except sqlite3.Error as exc:
-            conn.close()
-            raise _log_error(path, exc) from exc
-        except BaseException:
-            conn.close()
-            raise
-        return conn, generation
-
-    def _create_file(self, generation: int) -> None:
-        # Built aside and renamed into place, so a reader never meets a file
-        # without its tables.
-        draft = self.path.with_name(self.path.name + ".creating")
-        for suffix in ("", "-wal", "-shm", "-journal"):
-            Path(f"{draft}{suffix}").unlink(missing_ok=True)
-        try:
-            with closing(sqlite3.connect(str(draft), isolation_level=None)) as conn:
-                conn.execute("PRAGMA journal_mode=WAL")
-                conn.executescript("BEGIN;" + _SCHEMA + "COMMIT;")
-                conn.executemany(
-                    "INSERT INTO meta (key, value) VALUES (?, ?)",
-                    [("format", LOG_FORMAT), ("generation", str(generation))],
-                )
-            os.replace(draft, self.path)
-        except sqlite3.Error as exc:
-            raise _log_error(draft, exc) from exc
-        except OSError as exc:
-            raise MemoryStoreError(f"{self.path}: cannot create the log file ({exc.strerror})") from exc
-
-    @staticmethod
-    def _generation_of(path: Path) -> int:
-        conn, generation = _connect_read(path)
-        conn.close()
-        return generation
-
-    def _size_bytes(self) -> int:
-        # The database's own size, committed WAL pages included; not the -wal
-        # file's length, which stays at its high-water mark between checkpoints.
-        (pages,) = self._conn.execute("PRAGMA page_count").fetchone()
-        (page_bytes,) = self._conn.execute("PRAGMA page_size").fetchone()
-        return pages * page_bytes + self._picture_bytes
-
-    def _rotate(self) -> None:
-        self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
-        self._conn.close()
-        # The oldest kept file goes, and any left beyond keep_files by an earlier
-        # setting with it.
-        for index, rotated in self.archive.rotated().items():
-            if index >= self.keep_files:
-                self._remove_file(rotated)
-        if not self.keep_files:
-            self._remove_file(self.path)
-        for index in range(self.keep_files - 1, 0, -1):
-            source = rotated_path(self.path, index)
-            if source.exists():
-                _move_database(source, rotated_path(self.path, index + 1))
-        if self.keep_files and self.path.exists():
-            _move_database(self.path, rotated_path(self.path, 1))
-        self._pictures_written = 0
-        self._conn, self._generation = self._open_current()
-        self._picture_bytes = 0
-
-    def _remove_file(self, path: Path) -> None:
-        try:
-            generation = self._generation_of(path)
-        except MemoryStoreError:
-            generation = None  # unreadable: its pictures cannot be told, keep them
-        for suffix in ("", "-wal", "-shm"):
-            Path(f"{path}{suffix}").unlink(missing_ok=True)
-        if generation is not None:
-            shutil.rmtree(self._pictures_folder(generation), ignore_errors=True)
-
-    def _save_picture(self, image: np.ndarray, entry_name: str) -> str:
-        folder = self._pictures_folder(self._generation)
-        folder.mkdir(parents=True, exist_ok=True)
-        self._pictures_written += 1
-        name = f"r{self.run:04d}-{self._pictures_written:08d}-{_safe(entry_name)}.png"
-        ok, encoded = cv2.imencode(".png", image)
-        if not ok:
-            raise MemoryStoreError(f"{folder / name}: OpenCV cannot encode this picture as PNG")
-        data = encoded.tobytes()
-        with open(folder / name, "wb") as handle:
-            handle.write(data)
-        self._picture_bytes += len(data)
-        return (folder / name).relative_to(self.path.parent).as_posix()
-
     # ---- writer thread
 
     def _write_loop(self) -> None:
@@ -375,13 +243,9 @@ class MemoryLog:
             if self._failure is None:
                 entries = [item for item in batch if isinstance(item, Entry)]
                 if entries:
-                    # Rotating before a write, not after: the current file always
-                    # holds the newest entries, even with keep_files=0.
-                    if self._size_bytes() > self.max_bytes:
-                        self._rotate()
-                    self._insert(entries)
+                    self._files.write(entries)
                 if syncs:
-                    self._conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
+                    self._files.checkpoint()
         except (sqlite3.Error, OSError) as exc:
             reason = getattr(exc, "strerror", None) or str(exc).splitlines()[0]
             self._failure = MemoryStoreError(
@@ -394,55 +258,12 @@ class MemoryLog:
         finally:
             self._release_room(sum(_queued_cost(item) for item in batch if isinstance(item, Entry)))
             if closing_now:
-                try:
-                    self._conn.close()
-                except sqlite3.Error:
-                    pass
+                self._files.close()
             for sync in syncs:
                 sync.done.set()
         return closing_now
-
-    def _insert(self, entries: list[Entry]) -> None:
-        rows = []
-        for entry in entries:
-            encoder = ValueEncoder(lambda image, name=entry.name: self._save_picture(image, name))
-            kind, text = encoder.encode(entry.value)
-            rows.append((self.run, entry.name, entry.timestamp, kind, _type_name(entry.value), text))
-        self._conn.execute("BEGIN")
-        try:
-            self._conn.executemany(
-                "INSERT INTO entries (run, name, timestamp, kind, type, value) VALUES (?, ?, ?, ?, ?, ?)", rows
-            )
-            self._conn.execute("COMMIT")
-        except BaseException:
-            self._conn.execute("ROLLBACK")
-            raise
 
 
 def _queued_cost(entry: Entry) -> int:
     size = entry.value.nbytes if isinstance(entry.value, np.ndarray) else 0
     return ENTRY_OVERHEAD_BYTES + size
-
-
-def _move_database(source: Path, target: Path) -> None:
-    for suffix in ("", "-wal", "-shm"):
-        src, dst = Path(f"{source}{suffix}"), Path(f"{target}{suffix}")
-        if src.exists():
-            os.replace(src, dst)
-        else:
-            dst.unlink(missing_ok=True)
-
-
-def _folder_bytes(folder: Path) -> int:
-    if not folder.is_dir():
-        return 0
-    return sum(item.stat().st_size for item in folder.iterdir() if item.is_file())
-
-
-def _safe(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9._-]", "_", name)[:64]
-
-
-def _type_name(value: Any) -> str:
-    kind = type(value)
-    return kind.__qualname__ if kind.__module__ in ("builtins", "numpy") else f"{kind.__module__}.{kind.__qualname__}"

@@ -1,0 +1,227 @@
+"""The memory log's files: the current SQLite file and its pictures folder, the
+rotation to ``memory.k.sqlite`` when they outgrow ``max_bytes``, and the writing of
+one batch of entries into them. Used by the writer thread of ``memory.log``, alone.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import sqlite3
+from contextlib import closing
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from memory.errors import MemoryStoreError
+from memory.log_archive import LOG_FORMAT, MemoryLogArchive, _check_format, _connect_read, _log_error, rotated_path
+from memory.log_values import ValueEncoder
+from memory.store import Entry
+
+PICTURES_DIR = "pictures"
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS runs (
+    run INTEGER PRIMARY KEY,
+    started_wall_s REAL NOT NULL,
+    wall_offset_s REAL,
+    clock TEXT NOT NULL
+);
+CREATE TABLE IF NOT EXISTS entries (
+    id INTEGER PRIMARY KEY,
+    run INTEGER NOT NULL,
+    name TEXT NOT NULL,
+    timestamp REAL NOT NULL,
+    kind TEXT NOT NULL,
+    type TEXT NOT NULL,
+    value TEXT NOT NULL
+);
+CREATE INDEX IF NOT EXISTS entries_by_name ON entries (name, run, timestamp);
+"""
+
+
+class RotatingLogFiles:
+    """The current file (open), its pictures, and the rotated files behind it.
+
+    ``run`` is the run the rows are written for; ``started_wall_s``,
+    ``wall_offset_s`` and ``clock_name`` describe it in the ``runs`` table.
+    """
+
+    def __init__(self, path: Path, max_bytes: int, keep_files: int, run: int, started_wall_s: float,
+                 wall_offset_s: float | None, clock_name: str) -> None:
+        self.path = path
+        self.max_bytes = max_bytes  # [bytes] per file, pictures included
+        self.keep_files = keep_files
+        self.run = run
+        self.archive = MemoryLogArchive(path)
+        self._started_wall_s = started_wall_s
+        self._wall_offset_s = wall_offset_s
+        self._clock_name = clock_name
+        self._pictures_written = 0
+        self._conn, self._generation = self._open_current()
+        self._picture_bytes = _folder_bytes(self._pictures_folder(self._generation))
+
+    def write(self, entries: list[Entry]) -> None:
+        """Commit ``entries`` (their pictures first) to the current file."""
+        # Rotating before a write, not after: the current file always holds the
+        # newest entries, even with keep_files=0.
+        if self._size_bytes() > self.max_bytes:
+            self._rotate()
+        self._insert(entries)
+
+    def checkpoint(self) -> None:
+        self._conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
+
+    def close(self) -> None:
+        try:
+            self._conn.close()
+        except sqlite3.Error:
+            pass
+
+    def _pictures_folder(self, generation: int) -> Path:
+        return self.path.parent / PICTURES_DIR / f"{self.path.stem}-{generation:06d}"
+
+    def _open_current(self) -> tuple[sqlite3.Connection, int]:
+        path = self.path
+        if not path.exists() or path.stat().st_size == 0:
+            generation = 1 + max((self._generation_of(p) for p in self.archive.files() if p != path), default=0)
+            self._create_file(generation)
+        try:
+            conn = sqlite3.connect(str(path), isolation_level=None, check_same_thread=False)
+        except sqlite3.Error as exc:
+            raise _log_error(path, exc) from exc
+        try:
+            generation = _check_format(conn, path)
+            conn.execute("PRAGMA synchronous=NORMAL")
+            conn.execute(
+                "INSERT OR REPLACE INTO runs (run, started_wall_s, wall_offset_s, clock) VALUES (?, ?, ?, ?)",
+                (self.run, self._started_wall_s, self._wall_offset_s, self._clock_name),
+            )
+        except sqlite3.Error as exc:
+            conn.close()
+            raise _log_error(path, exc) from exc
+        except BaseException:
+            conn.close()
+            raise
+        return conn, generation
+
+    def _create_file(self, generation: int) -> None:
+        # Built aside and renamed into place, so a reader never meets a file
+        # without its tables.
+        draft = self.path.with_name(self.path.name + ".creating")
+        for suffix in ("", "-wal", "-shm", "-journal"):
+            Path(f"{draft}{suffix}").unlink(missing_ok=True)
+        try:
+            with closing(sqlite3.connect(str(draft), isolation_level=None)) as conn:
+                conn.execute("PRAGMA journal_mode=WAL")
+                conn.executescript("BEGIN;" + _SCHEMA + "COMMIT;")
+                conn.executemany(
+                    "INSERT INTO meta (key, value) VALUES (?, ?)",
+                    [("format", LOG_FORMAT), ("generation", str(generation))],
+                )
+            os.replace(draft, self.path)
+        except sqlite3.Error as exc:
+            raise _log_error(draft, exc) from exc
+        except OSError as exc:
+            raise MemoryStoreError(f"{self.path}: cannot create the log file ({exc.strerror})") from exc
+
+    @staticmethod
+    def _generation_of(path: Path) -> int:
+        conn, generation = _connect_read(path)
+        conn.close()
+        return generation
+
+    def _size_bytes(self) -> int:
+        # The database's own size, committed WAL pages included; not the -wal
+        # file's length, which stays at its high-water mark between checkpoints.
+        (pages,) = self._conn.execute("PRAGMA page_count").fetchone()
+        (page_bytes,) = self._conn.execute("PRAGMA page_size").fetchone()
+        return pages * page_bytes + self._picture_bytes
+
+    def _rotate(self) -> None:
+        self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+        self._conn.close()
+        # The oldest kept file goes, and any left beyond keep_files by an earlier
+        # setting with it.
+        for index, rotated in self.archive.rotated().items():
+            if index >= self.keep_files:
+                self._remove_file(rotated)
+        if not self.keep_files:
+            self._remove_file(self.path)
+        for index in range(self.keep_files - 1, 0, -1):
+            source = rotated_path(self.path, index)
+            if source.exists():
+                _move_database(source, rotated_path(self.path, index + 1))
+        if self.keep_files and self.path.exists():
+            _move_database(self.path, rotated_path(self.path, 1))
+        self._pictures_written = 0
+        self._conn, self._generation = self._open_current()
+        self._picture_bytes = 0
+
+    def _remove_file(self, path: Path) -> None:
+        try:
+            generation = self._generation_of(path)
+        except MemoryStoreError:
+            generation = None  # unreadable: its pictures cannot be told, keep them
+        for suffix in ("", "-wal", "-shm"):
+            Path(f"{path}{suffix}").unlink(missing_ok=True)
+        if generation is not None:
+            shutil.rmtree(self._pictures_folder(generation), ignore_errors=True)
+
+    def _save_picture(self, image: np.ndarray, entry_name: str) -> str:
+        folder = self._pictures_folder(self._generation)
+        folder.mkdir(parents=True, exist_ok=True)
+        self._pictures_written += 1
+        name = f"r{self.run:04d}-{self._pictures_written:08d}-{_safe(entry_name)}.png"
+        ok, encoded = cv2.imencode(".png", image)
+        if not ok:
+            raise MemoryStoreError(f"{folder / name}: OpenCV cannot encode this picture as PNG")
+        data = encoded.tobytes()
+        with open(folder / name, "wb") as handle:
+            handle.write(data)
+        self._picture_bytes += len(data)
+        return (folder / name).relative_to(self.path.parent).as_posix()
+
+    def _insert(self, entries: list[Entry]) -> None:
+        rows = []
+        for entry in entries:
+            encoder = ValueEncoder(lambda image, name=entry.name: self._save_picture(image, name))
+            kind, text = encoder.encode(entry.value)
+            rows.append((self.run, entry.name, entry.timestamp, kind, _type_name(entry.value), text))
+        self._conn.execute("BEGIN")
+        try:
+            self._conn.executemany(
+                "INSERT INTO entries (run, name, timestamp, kind, type, value) VALUES (?, ?, ?, ?, ?, ?)", rows
+            )
+            self._conn.execute("COMMIT")
+        except BaseException:
+            self._conn.execute("ROLLBACK")
+            raise
+
+
+def _move_database(source: Path, target: Path) -> None:
+    for suffix in ("", "-wal", "-shm"):
+        src, dst = Path(f"{source}{suffix}"), Path(f"{target}{suffix}")
+        if src.exists():
+            os.replace(src, dst)
+        else:
+            dst.unlink(missing_ok=True)
+
+
+def _folder_bytes(folder: Path) -> int:
+    if not folder.is_dir():
+        return 0
+    return sum(item.stat().st_size for item in folder.iterdir() if item.is_file())
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]", "_", name)[:64]
+
+
+def _type_name(value: Any) -> str:
+    kind = type(value)
+    return kind.__qualname__ if kind.__module__ in ("builtins", "numpy") else f"{kind.__module__}.{kind.__qualname__}"
