@@ -52,4 +52,4 @@ daemon:
   socket: robot-brain-data/brain.sock   # control socket for brain status/train/navigate/stop (owner and group only)
   cycle_period_s: 0.1          # the Brain loop's period
   memory_log: robot-brain-data/memory/memory.sqlite
-  memory_log_max_mb: 256       # rotate the memory log beyond this size
+  memory_log_max_mb: 256       # one memory log file (pictures included) is kept under this size; 4 rotated files more

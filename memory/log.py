@@ -25,7 +25,8 @@ Each file holds three tables:
 * ``meta(key, value)``: the format name and the file's generation (which pictures
   folder is its own).
 
-When the current file and its pictures exceed ``max_bytes`` the writer closes it,
+When the next entry would take the current file (its -wal and -shm and its
+pictures included) past ``max_bytes``, the writer closes it first,
 shifts ``memory.k.sqlite`` to ``memory.k+1.sqlite`` (deleting the oldest and its
 pictures beyond ``keep_files``) and starts a new file. A log has one writer at a time.
 

@@ -22,6 +22,8 @@ from memory.log_values import ValueEncoder
 from memory.store import Entry
 
 PICTURES_DIR = "pictures"
+ROW_OVERHEAD_BYTES = 48  # [bytes] SQLite's own per row, table and index together, about
+WAL_SHARE = 0.02  # the -wal file is checkpointed at this share of max_bytes (at most 1000 pages)
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -66,12 +68,25 @@ class RotatingLogFiles:
         self._picture_bytes = _folder_bytes(self._pictures_folder(self._generation))
 
     def write(self, entries: list[Entry]) -> None:
-        """Commit ``entries`` (their pictures first) to the current file."""
-        # Rotating before a write, not after: the current file always holds the
-        # newest entries, even with keep_files=0.
-        if self._size_bytes() > self.max_bytes:
-            self._rotate()
-        self._insert(entries)
+        """Commit ``entries`` (their pictures first) to the current file, rotating
+        before any entry that would take the file past ``max_bytes``: an entry's
+        pictures are encoded, and measured, before they are written. The current file
+        always holds the newest entries, even with keep_files=0; only an entry alone
+        bigger than ``max_bytes`` makes a file bigger."""
+        rows: list[tuple] = []
+        staged_bytes = 0  # [bytes] of rows not committed yet
+        for entry in entries:
+            pictures, row = self._encode(entry)
+            cost = sum(len(data) for _, data in pictures) + _row_bytes(row)
+            if self._size_bytes() + staged_bytes + cost > self.max_bytes and (rows or self._holds_entries()):
+                self._insert(rows)
+                rows, staged_bytes = [], 0
+                self._rotate()
+                pictures, row = self._encode(entry)  # its pictures now go to the new file's folder
+            self._save_pictures(pictures)
+            rows.append(row)
+            staged_bytes += _row_bytes(row)
+        self._insert(rows)
 
     def checkpoint(self) -> None:
         self._conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
@@ -97,6 +112,11 @@ class RotatingLogFiles:
         try:
             generation = _check_format(conn, path)
             conn.execute("PRAGMA synchronous=NORMAL")
+            # A small WAL, checkpointed and cut back often, so it stays a sliver of max_bytes.
+            (page_bytes,) = conn.execute("PRAGMA page_size").fetchone()
+            wal_pages = min(1000, max(8, int(self.max_bytes * WAL_SHARE) // page_bytes))
+            conn.execute(f"PRAGMA wal_autocheckpoint={wal_pages}")
+            conn.execute(f"PRAGMA journal_size_limit={wal_pages * page_bytes}")
             conn.execute(
                 "INSERT OR REPLACE INTO runs (run, started_wall_s, wall_offset_s, clock) VALUES (?, ?, ?, ?)",
                 (self.run, self._started_wall_s, self._wall_offset_s, self._clock_name),
@@ -136,11 +156,12 @@ class RotatingLogFiles:
         return generation
 
     def _size_bytes(self) -> int:
-        # The database's own size, committed WAL pages included; not the -wal
-        # file's length, which stays at its high-water mark between checkpoints.
+        """[bytes] the file takes on disk at most: the database's own size (committed
+        WAL pages included), the -wal and -shm files, and its pictures."""
         (pages,) = self._conn.execute("PRAGMA page_count").fetchone()
         (page_bytes,) = self._conn.execute("PRAGMA page_size").fetchone()
-        return pages * page_bytes + self._picture_bytes
+        journals = sum(_file_bytes(Path(f"{self.path}{suffix}")) for suffix in ("-wal", "-shm"))
+        return pages * page_bytes + journals + self._picture_bytes
 
     def _rotate(self) -> None:
         self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
@@ -172,26 +193,37 @@ class RotatingLogFiles:
         if generation is not None:
             shutil.rmtree(self._pictures_folder(generation), ignore_errors=True)
 
-    def _save_picture(self, image: np.ndarray, entry_name: str) -> str:
+    def _encode(self, entry: Entry) -> tuple[list[tuple[Path, bytes]], tuple]:
+        """The entry's row and its pictures as PNG bytes with the paths they will have."""
+        pictures: list[tuple[Path, bytes]] = []
         folder = self._pictures_folder(self._generation)
-        folder.mkdir(parents=True, exist_ok=True)
-        self._pictures_written += 1
-        name = f"r{self.run:04d}-{self._pictures_written:08d}-{_safe(entry_name)}.png"
-        ok, encoded = cv2.imencode(".png", image)
-        if not ok:
-            raise MemoryStoreError(f"{folder / name}: OpenCV cannot encode this picture as PNG")
-        data = encoded.tobytes()
-        with open(folder / name, "wb") as handle:
-            handle.write(data)
-        self._picture_bytes += len(data)
-        return (folder / name).relative_to(self.path.parent).as_posix()
 
-    def _insert(self, entries: list[Entry]) -> None:
-        rows = []
-        for entry in entries:
-            encoder = ValueEncoder(lambda image, name=entry.name: self._save_picture(image, name))
-            kind, text = encoder.encode(entry.value)
-            rows.append((self.run, entry.name, entry.timestamp, kind, _type_name(entry.value), text))
+        def stage(image: np.ndarray) -> str:
+            number = self._pictures_written + len(pictures) + 1
+            path = folder / f"r{self.run:04d}-{number:08d}-{_safe(entry.name)}.png"
+            ok, encoded = cv2.imencode(".png", image)
+            if not ok:
+                raise MemoryStoreError(f"{path}: OpenCV cannot encode this picture as PNG")
+            pictures.append((path, encoded.tobytes()))
+            return path.relative_to(self.path.parent).as_posix()
+
+        kind, text = ValueEncoder(stage).encode(entry.value)
+        return pictures, (self.run, entry.name, entry.timestamp, kind, _type_name(entry.value), text)
+
+    def _save_pictures(self, pictures: list[tuple[Path, bytes]]) -> None:
+        for path, data in pictures:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with open(path, "wb") as handle:
+                handle.write(data)
+            self._pictures_written += 1
+            self._picture_bytes += len(data)
+
+    def _holds_entries(self) -> bool:
+        return self._picture_bytes > 0 or self._conn.execute("SELECT EXISTS (SELECT 1 FROM entries)").fetchone()[0]
+
+    def _insert(self, rows: list[tuple]) -> None:
+        if not rows:
+            return
         self._conn.execute("BEGIN")
         try:
             self._conn.executemany(
@@ -202,6 +234,12 @@ class RotatingLogFiles:
             self._conn.execute("ROLLBACK")
             raise
 
+
+def _row_bytes(row: tuple) -> int:
+    """[bytes] a row will take in the file, about: its texts, the index's copy of
+    its name, and SQLite's per-row and per-index-entry overhead."""
+    _, name, _, kind, type_name, text = row
+    return len(text.encode()) + 2 * len(name.encode()) + len(kind) + len(type_name) + ROW_OVERHEAD_BYTES
 
 def _move_database(source: Path, target: Path) -> None:
     for suffix in ("", "-wal", "-shm"):
@@ -216,6 +254,13 @@ def _folder_bytes(folder: Path) -> int:
     if not folder.is_dir():
         return 0
     return sum(item.stat().st_size for item in folder.iterdir() if item.is_file())
+
+
+def _file_bytes(path: Path) -> int:
+    try:
+        return path.stat().st_size
+    except OSError:
+        return 0
 
 
 def _safe(name: str) -> str:

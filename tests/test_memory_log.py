@@ -352,3 +352,37 @@ def test_min_interval_thins_only_the_names_it_lists(tmp_path):
     assert [row.timestamp for row in archive.query("camera.frame")] == [float(s) for s in range(8)]
     assert len(list(archive.query("robot.pose"))) == 30
     assert len(memory.history("camera.frame")) == 30
+
+
+def _on_disk_bytes(path):
+    """A log file as it lies on disk: the database, its -wal and -shm, its pictures."""
+    parts = [Path(f"{path}{suffix}") for suffix in ("", "-wal", "-shm")]
+    folder = path.parent / "pictures" / f"{path.stem.split('.')[0]}-{_generation(path):06d}"
+    pictures = sum(p.stat().st_size for p in folder.iterdir()) if folder.is_dir() else 0
+    return sum(p.stat().st_size for p in parts if p.exists()) + pictures
+
+
+def test_every_file_stays_within_a_tenth_of_max_bytes_whatever_the_batches(tmp_path):
+    from memory.log_files import RotatingLogFiles
+
+    path = tmp_path / "memory.sqlite"
+    max_bytes = 1_000_000
+    files = RotatingLogFiles(path, max_bytes, keep_files=4, run=1, started_wall_s=0.0, wall_offset_s=None,
+                             clock_name="ManualClock")
+    # Full batches, as the writer thread takes them when the producers outpace
+    # the disk: 128 pictures of ~9 kB and 128 small entries each, ~1.2 MB a batch.
+    for batch in range(4):
+        entries = []
+        for i in range(128):
+            t = batch * 128 + i
+            entries.append(Entry("camera.frame", float(t), noise_picture(t)))
+            entries.append(Entry("robot.pose", float(t), Pose(t, 0.0, 0.0)))
+        files.write(entries)
+    files.close()
+    archive = MemoryLogArchive(path)
+    sizes = [_on_disk_bytes(p) for p in archive.files()]
+    assert len(sizes) == 5
+    assert max(sizes) <= 1.1 * max_bytes, sizes
+    assert min(sizes[:-1]) >= 0.8 * max_bytes, sizes  # and they are used, not left half empty
+    poses = [row.value()["x_mm"] for row in archive.query("robot.pose")]
+    assert poses == list(range(poses[0], 512))  # the newest, none missing
