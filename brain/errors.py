@@ -12,7 +12,12 @@ from sensors.camera import CameraError
 from sim.errors import SimError
 
 
+class TrainingError(Exception):
+    """A training that ended before its actions were recorded (a quiet camera, a
+    lost link, a stop); the message names the dataset, how far it got and why."""
+
+
 def user_facing_errors() -> tuple[type[BaseException], ...]:
     """Each message names the file or port at fault and what to do about it."""
     return (MemoryStoreError, DatasetError, CameraError, BodyError, SimError, LearningError, ConfigError,
-            ControlError)
+            ControlError, TrainingError)

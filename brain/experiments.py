@@ -84,7 +84,8 @@ def write_ground_truth(dataset: Path, truth_log) -> Path:
 
 def train(session: RobotSession, steps: int, dataset: Path, progress: Callable[[int], None] | None = None) -> int:
     """Wander ``steps`` actions, recording pictures and actions into ``dataset``
-    (and, on the simulator, where each picture was really taken: truth.csv)."""
+    (and, on the simulator, where each picture was really taken: truth.csv);
+    ``TrainingError`` if it stopped before."""
     explore = session.start_training(steps, dataset)
     done = [0]
 
@@ -97,6 +98,7 @@ def train(session: RobotSession, steps: int, dataset: Path, progress: Callable[[
     session.set_recording(False)
     if session.arena is not None and session.arena.body.truth_log is not None:
         write_ground_truth(dataset, session.arena.body.truth_log)
+    session.check_training(explore)
     return explore.done_steps
 
 

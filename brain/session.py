@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Callable
 
 from behaviors.avoid import AvoidObstacles
-from behaviors.base import ActionSet, Behaviour
+from behaviors.base import ActionSet, Behaviour, Status
 from behaviors.explore import Explore
 from behaviors.navigate import NavigateToGoal
 from behaviors.teleop import Teleop
@@ -26,6 +26,7 @@ from body.client import PioneerClient
 from body.controller import BodyController
 from body.fakerobot import register_fake_robot, unregister_fake_robot
 from brain.config import BrainConfig, ConfigError
+from brain.errors import TrainingError
 from brain.loop import Brain
 from memory import names
 from memory.clock import Clock, RealClock, VirtualClock
@@ -240,6 +241,16 @@ class RobotSession:
         explore = Explore(self.actions, steps, training.seed if seed is None else seed, training.action_timeout_s)
         self.brain.set_mode("training", [explore], recorder=self._open_recorder(dataset))
         return explore
+
+    def check_training(self, explore: Explore) -> None:
+        """Raise ``TrainingError`` unless ``explore`` recorded every action it was asked
+        for; what it did record stays in the dataset."""
+        if explore.status is Status.SUCCESS:
+            return
+        folder = self.recorder.folder if self.recorder is not None else self.config.training.dataset
+        reason = explore.reason or "interrupted"
+        raise TrainingError(f"{folder}: training stopped after {explore.done_steps} of {explore.steps} actions "
+                            f"({reason}); the {explore.done_steps} recorded are kept")
 
     def start_teleop(self, record: bool, dataset: str | Path | None = None) -> Teleop:
         teleop = Teleop(self.actions, self.config.training.action_timeout_s)

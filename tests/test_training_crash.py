@@ -44,3 +44,25 @@ def test_a_killed_training_run_leaves_a_dataset_a_restart_extends(tmp_path):
     assert len(after) >= len(before) + 3
     seqs = [r.seq for r in after]
     assert seqs == sorted(set(seqs))
+
+
+@pytest.mark.timeout(180)
+def test_a_training_the_camera_leaves_early_exits_non_zero_with_the_reason(tmp_path):
+    import cv2
+    import numpy as np
+
+    camera = tmp_path / "camera"
+    camera.mkdir()
+    for i in range(3):  # three pictures, then the camera is quiet
+        cv2.imwrite(str(camera / f"{i:03d}.png"), np.full((240, 320, 3), 60 * i, np.uint8))
+    config = tmp_path / "robot.yaml"
+    config.write_text(f"robot: {{port: 'fakepioneer://quiet'}}\n"
+                      f"camera: {{source: 'folder:{camera}', stale_after_s: 3.0}}\n")
+    dataset = tmp_path / "dataset"
+    done = subprocess.run(brain("train", "--standalone", "--steps", "10", "--dataset", str(dataset),
+                                "--config", str(config)), capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"error: {dataset}: training stopped after ")
+    assert "of 10 actions (stopped: no picture from the camera for 3 s)" in last
+    assert len(read_dataset(dataset).records) < 10

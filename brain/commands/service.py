@@ -117,6 +117,7 @@ def train(config_path, socket_path, standalone, auto, steps, dataset):
         _run_standalone(session, "training", steps, lambda: explore.done_steps)
         click.echo(f"recorded {explore.done_steps} actions into {session.recorder.folder} "
                    f"({len(session.recorder)} records in all)")
+        session.check_training(explore)
 
 
 @click.command()
