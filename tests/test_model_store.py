@@ -80,3 +80,19 @@ def test_inconsistent_pieces_are_refused(tmp_path):
     with pytest.raises(LearningError, match="5 states but the transition counts 6"):
         Model(settings=model.settings, quantizer=model.quantizer,
               counts=TransitionCounts(6, ["ahead"]))
+
+
+@pytest.mark.parametrize("pca", [None, 4])
+def test_feature_settings_changed_after_processing_name_the_folder_and_the_settings(tmp_path, pca):
+    model, _ = small_model(pca=pca)
+    save_model(tmp_path / "model", model)
+    path = tmp_path / "model" / MODEL_FILE
+    description = json.loads(path.read_text())
+    description["feature_settings"]["bins"] = 9
+    path.write_text(json.dumps(description))
+    with pytest.raises(ModelMismatchError) as caught:
+        load_model(tmp_path / "model")
+    message = str(caught.value)
+    assert message.startswith(f"{tmp_path / 'model'}: model.json says feature settings bins=9")
+    assert "(189 numbers a picture)" in message and "learnt from 168-number vectors" in message
+    assert "the vectors fit bins=8" in message and "dimensional" not in message

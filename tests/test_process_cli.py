@@ -194,3 +194,21 @@ def test_the_config_chooses_the_navigator(tmp_path):
         open_navigator(config, tmp_path / "clusters-only")
     with pytest.raises(ConfigError, match="clusters"):
         open_navigator(config, tmp_path / "both", planner="policy-iteration")
+
+
+def test_a_pose_map_whose_feature_settings_were_changed_names_its_folder_and_the_settings(tmp_path):
+    import json
+
+    from brain.learning.errors import ModelMismatchError
+    from brain.learning.model_store import POSE_MODEL_FILE, load_pose_model
+
+    record_walk(tmp_path / "day1", 30, seed=3)
+    CliRunner().invoke(process, [str(tmp_path / "day1"), "-o", str(tmp_path / "model"), "--clusters", "4"],
+                       catch_exceptions=False)
+    path = tmp_path / "model" / POSE_MODEL_FILE
+    description = json.loads(path.read_text())
+    description["appearance"]["phog"]["pyramid_levels"] = 2
+    path.write_text(json.dumps(description))
+    with pytest.raises(ModelMismatchError, match=rf"^{tmp_path / 'model'}: posemap.json says feature settings "
+                                                 r"bins=8, pyramid_levels=2, .* the vectors fit pyramid_levels=3"):
+        load_pose_model(tmp_path / "model")

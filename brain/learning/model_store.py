@@ -145,6 +145,7 @@ def load_model(folder: str | os.PathLike, expected_settings: PhogSettings | None
     except LearningError as exc:
         raise LearningError(f"{folder / TRANSITIONS_FILE}: {exc}; rebuild the model with "
                             f"'brain process'") from None
+    _check_vector_length(folder, description_path.name, settings, quantizer.input_dimension, "its states were")
     if counts.actions != actions:
         raise LearningError(f"{folder / TRANSITIONS_FILE}: actions {counts.actions} differ from "
                             f"{MODEL_FILE}'s {actions}; rebuild the model with 'brain process'")
@@ -166,6 +167,36 @@ def _check_settings(folder: Path, saved: PhogSettings, expected: PhogSettings) -
         raise ModelMismatchError(
             f"{folder}: model built with feature settings {model_side} but these features use "
             f"{caller_side}; rebuild the model with 'brain process' or use its settings")
+
+
+def _check_vector_length(folder: Path, file_name: str, settings: PhogSettings, learnt_length: int,
+                         learnt: str, extra: int = 0) -> None:
+    """ModelMismatchError naming the folder and the differing settings when the saved
+    feature settings do not make vectors of the length the model was learnt from
+    (``extra`` numbers beside PHOG, e.g. the pose map's thumbnail)."""
+    length = settings.descriptor_length + extra
+    if length == learnt_length:
+        return
+    values = settings.to_dict()
+    shape = ", ".join(f"{name}={values[name]!r}" for name in ("bins", "pyramid_levels", "grid"))
+    fitting = _settings_of_length(settings, learnt_length - extra)
+    hint = f"; the vectors fit {fitting}" if fitting else ""
+    raise ModelMismatchError(
+        f"{folder}: {file_name} says feature settings {shape} ({length} numbers a picture), but "
+        f"{learnt} learnt from {learnt_length}-number vectors{hint}; the settings were changed after "
+        f"'brain process': rebuild the model with it, or put the settings it was built with back")
+
+
+def _settings_of_length(settings: PhogSettings, length: int) -> str:
+    """The one-setting change (bins or pyramid_levels) that makes ``length``, if any."""
+    cells = settings.descriptor_length // settings.bins
+    if length > 0 and length % cells == 0 and 2 <= length // cells <= 360:
+        return f"bins={length // cells}"
+    if settings.grid is None:
+        for levels in range(1, 9):
+            if settings.bins * sum(4**level for level in range(levels)) == length:
+                return f"pyramid_levels={levels}"
+    return ""
 
 
 def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
@@ -243,6 +274,10 @@ def load_pose_model(folder: str | os.PathLike):
         raise LearningError(f"{path}: not a pose map of format version {FORMAT_VERSION}; rebuild it with 'brain process'")
     arrays = _read_npz(folder / POSE_ARRAYS_FILE)
     try:
-        return PoseModel.from_parts(description, arrays)
+        model = PoseModel.from_parts(description, arrays)
     except (KeyError, TypeError, ValueError, LearningError) as exc:
         raise LearningError(f"{folder}: inconsistent pose map ({exc}); rebuild it with 'brain process'") from None
+    appearance = model.appearance
+    _check_vector_length(folder, POSE_MODEL_FILE, appearance.phog, int(model.appearances.shape[1]),
+                         "its map's pictures were", extra=appearance.thumbnail_width * appearance.thumbnail_height)
+    return model
