@@ -80,15 +80,17 @@ class BrainDaemon:
             self._teleop = session.start_teleop(record=True, dataset=request.get("dataset"))
             return {"mode": "teleop", "recording": True, "dataset": str(session.recorder.folder)}
         if name == "navigate":
-            from brain.navigators import open_navigator
-            from memory.dataset import load_picture
+            from brain.navigators import load_goal_picture, model_folder_of, open_navigator
 
-            goal = load_picture(request["goal"])
-            model = request.get("model") or self.config.navigation.model
+            model = model_folder_of(self.config, request.get("model"))
+            goal, notice = load_goal_picture(request["goal"], model)
+            if notice:
+                log.warning("%s", notice)
             navigator = open_navigator(self.config, model, request.get("planner"))
             navigator.set_goal_picture(goal)
             session.start_navigation(navigator)
-            return {"mode": "testing", "goal": request["goal"], "model": str(model)}
+            reply = {"mode": "testing", "goal": request["goal"], "model": str(model)}
+            return {**reply, "notice": notice} if notice else reply
         if name == "teleop":
             key = request["key"]
             if self._teleop is None or session.brain.mode != "teleop":

@@ -17,7 +17,12 @@ class TrainingError(Exception):
     lost link, a stop); the message names the dataset, how far it got and why."""
 
 
+class GoalPictureError(Exception):
+    """A goal picture the model cannot compare with its own (another size); the
+    message names the picture, both sizes and what to do."""
+
+
 def user_facing_errors() -> tuple[type[BaseException], ...]:
     """Each message names the file or port at fault and what to do about it."""
     return (MemoryStoreError, DatasetError, CameraError, BodyError, SimError, LearningError, ConfigError,
-            ControlError, TrainingError)
+            ControlError, TrainingError, GoalPictureError)

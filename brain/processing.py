@@ -42,7 +42,7 @@ from brain.learning.pose_model import PoseModel
 from brain.learning.pose_navigator import BLOCKED_OUTCOMES
 from brain.learning.states import METHODS, cluster_states, estimate_cluster_count
 from brain.learning.transitions import TransitionCounts
-from memory.dataset import Dataset, DatasetError, Record
+from memory.dataset import Dataset, DatasetError, Record, load_picture
 
 # progress(label, total) -> a context manager whose value is advance(n).
 Progress = Callable[[str, int], ContextManager[Callable[[int], None]]]
@@ -159,6 +159,7 @@ def build_model(datasets: Sequence[Dataset], options: ProcessOptions,
             digest_size=16).hexdigest(),
         "training": {"pictures": int(len(kept)), "skipped": int(len(records) - len(kept)),
                      "empty_states": int(np.count_nonzero(used == 0))},
+        "picture_size_px": _picture_size(records[kept[0]]),
     }
     clustering = {"method": options.method, "clusters": k,
                   "clusters_from": "given" if options.clusters is not None else
@@ -192,6 +193,13 @@ def _follows(records: Sequence[Record]) -> np.ndarray:
     seqs = np.array([r.seq for r in records], dtype=np.int64)
     sessions = np.array([r.session for r in records], dtype=np.int64)
     return (np.diff(seqs) == 1) & (sessions[1:] == sessions[:-1])
+
+
+def _picture_size(record: Record) -> list[int]:
+    """[width, height] [px] of the training pictures (feature extraction made them
+    all one size), so a goal picture can be checked against them."""
+    height, width = load_picture(record).shape[:2]
+    return [int(width), int(height)]
 
 
 def _enforced(options: ProcessOptions, actions: Sequence[str]) -> tuple[str, ...]:
@@ -303,6 +311,7 @@ def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
         "pictures": int(len(kept_records)), "placed": int(placed.sum()), "segments": int(segment.max() + 1),
         "without_odometry": int(np.count_nonzero(~moving)),
         "candidate_matches": int(result.candidate_matches), "loop_closures": int(len(closures)),
+        "picture_size_px": _picture_size(kept_records[0]),
     }
     return PoseModel(appearance=pose_options.appearance, map_settings=pose_options.map_settings,
                      poses=result.poses[rows], appearances=appearances[rows],

@@ -212,3 +212,72 @@ def test_a_pose_map_whose_feature_settings_were_changed_names_its_folder_and_the
     with pytest.raises(ModelMismatchError, match=rf"^{tmp_path / 'model'}: posemap.json says feature settings "
                                                  r"bins=8, pyramid_levels=2, .* the vectors fit pyramid_levels=3"):
         load_pose_model(tmp_path / "model")
+
+
+@pytest.fixture()
+def small_model(tmp_path):
+    record_walk(tmp_path / "day1", 30, seed=5)
+    result = CliRunner().invoke(process, [str(tmp_path / "day1"), "-o", str(tmp_path / "model"), "--clusters", "4"],
+                                catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    return tmp_path / "model"
+
+
+def test_a_goal_picture_of_another_size_is_refused_in_one_line_naming_both_sizes(small_model, tmp_path):
+    import subprocess
+    import sys
+
+    goal = tmp_path / "goal.png"
+    cv2.imwrite(str(goal), np.zeros((4, 4, 3), np.uint8))
+    done = subprocess.run([sys.executable, "-c", "from brain.cli import main; main()", "navigate", "--standalone",
+                           "--goal", str(goal), "--model", str(small_model)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [
+        f"error: {goal}: the goal picture is 4 x 4 px but the model {small_model} was learnt from 64 x 48 px "
+        f"pictures; take it with the training camera or scale it to 64 x 48"]
+
+
+def test_a_larger_goal_picture_of_the_same_shape_is_scaled_down_with_a_notice(small_model, tmp_path):
+    import json
+
+    from brain.errors import GoalPictureError
+    from brain.learning.model_store import MODEL_FILE, POSE_MODEL_FILE
+    from brain.navigators import load_goal_picture
+
+    picture = place_picture(2, np.random.default_rng(4))
+    cv2.imwrite(str(tmp_path / "same.png"), picture)
+    cv2.imwrite(str(tmp_path / "large.png"), cv2.resize(picture, (128, 96)))
+    cv2.imwrite(str(tmp_path / "wide.png"), cv2.resize(picture, (128, 48)))
+    image, notice = load_goal_picture(tmp_path / "same.png", small_model)
+    assert image.shape == (48, 64, 3) and notice is None
+    image, notice = load_goal_picture(tmp_path / "large.png", small_model)
+    assert image.shape == (48, 64, 3)
+    assert notice == f"{tmp_path / 'large.png'}: the goal picture is 128 x 96 px, the model's pictures 64 x 48 px: " \
+                     f"scaled down to 64 x 48"
+    with pytest.raises(GoalPictureError, match="is 128 x 48 px but the model .* 64 x 48 px pictures"):
+        load_goal_picture(tmp_path / "wide.png", small_model)
+    for name in (MODEL_FILE, POSE_MODEL_FILE):  # a model from before the size was recorded
+        path = small_model / name
+        description = json.loads(path.read_text())
+        del description["provenance"]["picture_size_px"]
+        path.write_text(json.dumps(description))
+    with pytest.raises(GoalPictureError, match="64 x 48 px pictures"):  # read from its dataset's pictures
+        load_goal_picture(tmp_path / "wide.png", small_model)
+
+
+def test_the_daemon_refuses_a_goal_picture_of_another_size_naming_both(small_model, tmp_path):
+    from brain.config import BrainConfig
+    from brain.daemon import BrainDaemon, QueuedCommand
+    from brain.session import RobotSession
+
+    goal = tmp_path / "goal.png"
+    cv2.imwrite(str(goal), np.zeros((480, 640, 3), np.uint8)[:, :600])
+    config = BrainConfig()
+    daemon = BrainDaemon(config, session=RobotSession(config))
+    command = QueuedCommand({"command": "navigate", "goal": str(goal), "model": str(small_model)})
+    daemon._commands.put(command)
+    daemon._drain_commands()
+    assert command.reply["ok"] is False
+    assert command.reply["error"].startswith(f"{goal}: the goal picture is 600 x 480 px but the model "
+                                             f"{small_model} was learnt from 64 x 48 px pictures")

@@ -144,13 +144,20 @@ def navigate(config_path, socket_path, standalone, goal, goal_now, model, planne
             request["planner"] = planner
         click.echo(f"navigation started: {json.dumps(_ask_daemon(config, socket_path, request))}")
         return
-    from brain.navigators import open_navigator
+    from brain.navigators import fit_goal_picture, load_goal_picture, model_folder_of, open_navigator
     from brain.session import RobotSession
-    from memory.dataset import load_picture
 
     navigator = open_navigator(config, model, planner)
+    folder = model_folder_of(config, model)
+    notice = None
+    if not goal_now:
+        picture, notice = load_goal_picture(goal, folder)
     with RobotSession(config) as session:
-        navigator.set_goal_picture(session.take_picture() if goal_now else load_picture(goal))
+        if goal_now:
+            picture, notice = fit_goal_picture(session.take_picture(), f"camera {config.camera.source}", folder)
+        if notice:
+            click.echo(notice, err=True)
+        navigator.set_goal_picture(picture)
         behaviour = session.start_navigation(navigator)
         _run_standalone(session, "navigating (actions)", config.navigation.max_actions,
                         lambda: behaviour.actions_taken)
