@@ -250,7 +250,7 @@ class RobotSession:
         folder = self.recorder.folder if self.recorder is not None else self.config.training.dataset
         reason = explore.reason or "interrupted"
         raise TrainingError(f"{folder}: training stopped after {explore.done_steps} of {explore.steps} actions "
-                            f"({reason}); the {explore.done_steps} recorded are kept")
+                            f"({reason}); what it recorded stays in the dataset")
 
     def start_teleop(self, record: bool, dataset: str | Path | None = None) -> Teleop:
         teleop = Teleop(self.actions, self.config.training.action_timeout_s)
