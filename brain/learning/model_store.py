@@ -173,7 +173,7 @@ def _check_vector_length(folder: Path, file_name: str, settings: PhogSettings, l
                          learnt: str, extra: int = 0) -> None:
     """ModelMismatchError naming the folder and the differing settings when the saved
     feature settings do not make vectors of the length the model was learnt from
-    (``extra`` numbers beside PHOG, e.g. the pose map's thumbnail)."""
+    (``extra`` numbers beside PHOG, e.g. the pose map's thumbnail and compass strip)."""
     length = settings.descriptor_length + extra
     if length == learnt_length:
         return
@@ -279,5 +279,5 @@ def load_pose_model(folder: str | os.PathLike):
         raise LearningError(f"{folder}: inconsistent pose map ({exc}); rebuild it with 'brain process'") from None
     appearance = model.appearance
     _check_vector_length(folder, POSE_MODEL_FILE, appearance.phog, int(model.appearances.shape[1]),
-                         "its map's pictures were", extra=appearance.thumbnail_width * appearance.thumbnail_height)
+                         "its map's pictures were", extra=appearance.descriptor_length - appearance.phog.descriptor_length)
     return model
