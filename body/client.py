@@ -18,6 +18,15 @@ Every port is opened with ``serial.serial_for_url``, so a real robot on
    ``sip_timeout_s`` (ARIA's 8 s) or the port fails, then reconnects with growing
    back-off (1, 2, 4, 8 s) until a retry limit, after which the link is FATAL.
 
+A link can die one way: the robot's SIPs stop while our commands still reach it.
+Then the robot drives on blind, and every PULSE (or handshake SYNC0, the same
+command 0 to an open robot) feeds its watchdog. So SIPs older than ``sip_stale_s``
+(default 1 s, below the robot's 2 s watchdog) make the client send STOP, then
+E_STOP (the robot cannot be seen, so it counts as still moving), and then nothing
+else: no PULSE, no command, until a fresh SIP arrives, so the robot's own watchdog
+halts it too. Every handshake begins with CLOSE, so a session the robot still
+keeps open is ended rather than kept alive by the SYNC packets.
+
 The pose in ``RobotState`` starts at (0, 0, 0) when the client connects and stays
 continuous across reconnects (the robot may reset its odometry on OPEN): a
 reconnect continues from the last pose heard.
@@ -64,6 +73,9 @@ _log = logging.getLogger(__name__)
 Pose = tuple[float, float, float]  # (x_mm, y_mm, theta_deg)
 
 SIP_TIMEOUT_S = 8.0  # [s] ARIA's connection timeout: no SIP for this long = link lost
+SIP_STALE_S = 1.0  # [s] no SIP for this long: stop the robot and stop feeding its watchdog
+ROBOT_WATCHDOG_S = 2.0  # [s] the firmware halts the drives after this long without a command
+ESTOP_AFTER_S = 0.2  # [s] after a stale-SIP STOP, E_STOP this much later
 PULSE_INTERVAL_S = 0.5  # [s] send PULSE when nothing else was sent for this long
 BACKOFF_S = (1.0, 2.0, 4.0, 8.0)  # [s] waits before reconnect attempts 1, 2, 3, 4..
 _OPEN_ROUNDS = 3  # handshake + OPEN rounds before a robot that never sends SIPs is given up
@@ -194,12 +206,20 @@ class PioneerClient:
         max_reconnect_attempts: int = 5,
         stop_at_exit: bool = True,
         warn: Callable[[str], None] | None = None,
+        sip_stale_s: float = SIP_STALE_S,
     ) -> None:
+        if not 0.0 < sip_stale_s < min(ROBOT_WATCHDOG_S, sip_timeout_s):
+            raise BodyError(
+                f"stale-SIP bound sip_stale_s = {sip_stale_s} s for {port_url} must be above 0 and below "
+                f"the robot's {ROBOT_WATCHDOG_S:.0f} s watchdog and sip_timeout_s ({sip_timeout_s} s): "
+                f"use {SIP_STALE_S} s"
+            )
         self.url = port_url
         self._clock = clock
         self._overrides = dict(params_overrides or {})
         self._baud = baud
         self.sip_timeout_s = float(sip_timeout_s)
+        self.sip_stale_s = float(sip_stale_s)
         self._pulse_interval_s = float(pulse_interval_s)
         self._read_timeout_s = float(read_timeout_s)
         self._reply_timeout_s = float(reply_timeout_s)
@@ -223,6 +243,8 @@ class PioneerClient:
         self._last_sent_s = clock.now()
         self._last_sip_s = clock.now()
         self._sip_count = 0
+        self._stale_stop_s: float | None = None  # [s, clock] when stale SIPs made us send STOP
+        self._stale_estop_sent = False
         self._receiver = PacketReceiver()
         self._backlog: list[bytes] = []  # packets read ahead during the handshake
         self._odometry: OdometryTracker | None = None
@@ -260,8 +282,8 @@ class PioneerClient:
             return
         with self._clock.participant():
             if self._link.status == LinkStatus.CONNECTED:
-                self.send(cmd.stop())
-                self.send(cmd.close())
+                self._send_now(cmd.stop())
+                self._send_now(cmd.close())
             self._closing = True
             self._clock.notify()
             port = self._port
@@ -303,6 +325,11 @@ class PioneerClient:
         return self._link.status == LinkStatus.CONNECTED
 
     @property
+    def sips_stale(self) -> bool:
+        """True while SIPs are older than ``sip_stale_s``: commands are refused."""
+        return self._stale_stop_s is not None
+
+    @property
     def clock(self) -> Clock:
         return self._clock
 
@@ -325,7 +352,13 @@ class PioneerClient:
         return lambda: self._link_listeners.remove(listener) if listener in self._link_listeners else None
 
     def send(self, frame: bytes) -> bool:
-        """Write one command packet; False (nothing written) while the link is down."""
+        """Write one command packet; False (nothing written) while the link is down
+        or the SIPs are stale (the robot cannot be seen: only STOP and E_STOP go out)."""
+        if self._stale_stop_s is not None and frame not in (cmd.stop(), cmd.e_stop()):
+            return False
+        return self._send_now(frame)
+
+    def _send_now(self, frame: bytes) -> bool:
         if self._link.status != LinkStatus.CONNECTED:
             return False
         with self._write_lock:
@@ -385,6 +418,8 @@ class PioneerClient:
             self.identity, self.params = identity, params
             self._odometry = OdometryTracker(params)
             self._session_origin = None
+            self._stale_stop_s = None
+            self._stale_estop_sent = False
             self._last_sent_s = self._clock.now()
         sessions = self._link.sessions + 1
         self._last_sip_s = self._clock.now()
@@ -404,6 +439,9 @@ class PioneerClient:
         raw_bytes = 0
         seen: list[str] = []
         closed_running = False
+        # A session still open on the robot (ours before the link broke, or another
+        # client's) would take every SYNC0 as a PULSE and keep driving: end it first.
+        self._write_raw(port, cmd.close())
         for _attempt in range(self._handshake_tries):
             self._write_raw(port, cmd.sync(cmd.SYNC0))
             step = 0
@@ -529,11 +567,27 @@ class PioneerClient:
             if is_sip(payload):
                 self._on_sip(payload)
         silent_s = self._clock.now() - self._last_sip_s
+        if silent_s > self.sip_stale_s and not self._closing:
+            self._stop_blind(silent_s)
         if silent_s > self.sip_timeout_s and not self._closing:
             self._lose(
                 f"no SIP from the robot on {self.url} for {silent_s:.1f} s "
                 "(robot switched off, cable loose, or another program on the port?)"
             )
+
+    def _stop_blind(self, silent_s: float) -> None:
+        """SIPs are stale: STOP, E_STOP a little later, then stay quiet."""
+        now = self._clock.now()
+        if self._stale_stop_s is None:
+            self._stale_stop_s = now
+            self._warn(
+                f"no SIP from the robot on {self.url} for {silent_s:.1f} s: stopping it and "
+                "sending nothing more until it is heard again"
+            )
+            self._send_now(cmd.stop())
+        elif not self._stale_estop_sent and now - self._stale_stop_s >= ESTOP_AFTER_S:
+            self._stale_estop_sent = True
+            self._send_now(cmd.e_stop())
 
     def _on_sip(self, payload: bytes) -> None:
         params, tracker = self.params, self._odometry
@@ -550,6 +604,10 @@ class PioneerClient:
         self._sonar.update(sip, now)
         self._sip_count += 1
         self._last_sip_s = now
+        if self._stale_stop_s is not None:
+            self._warn(f"robot on {self.url} heard again after {now - self._stale_stop_s:.1f} s stopped")
+            self._stale_stop_s = None
+            self._stale_estop_sent = False
         rot_vel = sip.rot_vel_deg_s
         if rot_vel is None:
             rot_vel = math.degrees((sip.right_vel_mm_s - sip.left_vel_mm_s) / 2.0 * params.diff_conv_factor)

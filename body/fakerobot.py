@@ -21,8 +21,9 @@ protocol end to end. What it emulates, as the Pioneer operations manual describe
 
 Faults for tests: ``drop`` and ``corrupt`` (fractions of bytes lost or bit-flipped, in
 both directions, from a seeded generator), ``go_silent()`` (no more bytes from the
-robot), ``babble`` (noise instead of the protocol, as at a wrong baud rate),
-``press_estop()`` (motors off, ENABLE refused),
+robot), ``go_deaf()`` (the client's bytes no longer reach the robot), ``babble``
+(noise instead of the protocol, as at a wrong baud rate), ``press_estop()`` (motors
+off, ENABLE refused),
 ``unplug()`` (every read and write on the open port raises ``serial.SerialException``,
 like a pulled USB adapter; ``unplug(for_s=...)`` plugs it back in later).
 
@@ -356,6 +357,8 @@ class FakePioneer:
         self.motors_enabled = False
         self.estop_pressed = False
         self.watchdog_tripped = False
+        self.deaf = False
+        self.last_driven_s: float | None = None  # [s, clock] last sub-step the firmware drove the wheels
         self._last_packet_s = self.clock.now()
         self._last_byte_s = self.clock.now()
         self._physics_s = self.clock.now()
@@ -390,6 +393,13 @@ class FakePioneer:
 
     def speak_again(self) -> None:
         self.silent = False
+
+    def go_deaf(self) -> None:
+        """From now on the client's bytes are lost on the way (the robot still sends)."""
+        self.deaf = True
+
+    def hear_again(self) -> None:
+        self.deaf = False
 
     def unplug(self, for_s: float | None = None) -> None:
         """Pull the cable: the open port's reads and writes raise from now on and new
@@ -431,7 +441,7 @@ class FakePioneer:
 
     def bytes_from_client(self, link: CableLink, data: bytes) -> None:
         with self.lock:
-            if link is not self._link:
+            if link is not self._link or self.deaf:
                 return
             now = self.clock.now()
             self._integrate_to(now)
@@ -491,7 +501,11 @@ class FakePioneer:
             self._physics_step(PHYSICS_STEP_S)
 
     def _physics_step(self, dt_s: float) -> None:
+        if self.is_open and self._physics_s - self._last_packet_s >= self.watchdog_s:
+            self.watchdog_tripped = True  # the firmware's watchdog runs in its servo loop
         may_move = self.motors_enabled and not self.watchdog_tripped and self.is_open
+        if may_move and self.drive.moving:
+            self.last_driven_s = self._physics_s
         distance_mm, rotation_deg = self.drive.step(dt_s, self._pose[2], may_move)
         if distance_mm == 0.0 and rotation_deg == 0.0:
             return

@@ -23,6 +23,7 @@ class RobotConfig:
     port: str = "fakepioneer://sim"  # serial device, socket://host:8101 (MobileSim) or fakepioneer://NAME
     baud: int = 9600  # Pioneer 2 default
     sip_timeout_s: float = 8.0  # drop the link after this long without a SIP (ARIA's default)
+    sip_stale_s: float = 1.0  # no SIP for this long: stop the robot, stop feeding its 2 s watchdog
     reconnect_attempts: int = 5
     params: dict = field(default_factory=dict)  # overrides of the model's conversion factors
 

@@ -5,6 +5,7 @@ robot:
   port: fakepioneer://sim      # /dev/ttyS0, /dev/ttyUSB0 (real Pioneer), socket://localhost:8101 (MobileSim), fakepioneer://sim (built-in simulator)
   baud: 9600                   # the Pioneer 2's serial rate
   sip_timeout_s: 8.0           # no SIP for this long: drop the link and reconnect (ARIA keeps 8 s)
+  sip_stale_s: 1.0             # no SIP for this long: STOP, E_STOP, then send nothing (not even PULSE) until one arrives; above 0, below the robot's 2 s watchdog
   reconnect_attempts: 5        # then give up with the reason
   params: {}                   # override the model's factors, e.g. {DistConvFactor: 0.84}
 

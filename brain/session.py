@@ -182,7 +182,8 @@ class RobotSession:
                 self._closers.append(self.arena.close)
             self.client = PioneerClient(config.robot.port, self.clock, config.robot.params, config.robot.baud,
                                         config.robot.sip_timeout_s,
-                                        max_reconnect_attempts=config.robot.reconnect_attempts)
+                                        max_reconnect_attempts=config.robot.reconnect_attempts,
+                                        sip_stale_s=config.robot.sip_stale_s)
             self.client.connect()
             self._closers.append(self.client.close)
             writer = RobotStateWriter(self.memory)
