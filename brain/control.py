@@ -287,12 +287,21 @@ class ControlServer:
         self._closing = False
 
     # -- lifecycle ----------------------------------------------------------
+    def claim(self) -> "ControlServer":
+        """Bind the socket now, refusing one a live daemon answers on (errors surface
+        here, in the caller), and serve later with ``start()``: a daemon claims its
+        socket before it touches the robot. Clients connecting meanwhile wait in the
+        listen backlog."""
+        if self._listener is None:
+            self._listener = self._bind()
+        return self
+
     def start(self) -> "ControlServer":
-        """Bind the socket (errors surface here, in the caller) and start serving."""
+        """Bind the socket unless ``claim()`` did (errors surface here) and start serving."""
         if self._thread is not None:
             return self
         self._closing = False
-        self._listener = self._bind()
+        self.claim()
         self._selector = selectors.DefaultSelector()
         self._wake_r, self._wake_w = socket.socketpair()
         self._wake_r.setblocking(False)
@@ -308,6 +317,10 @@ class ControlServer:
     def close(self, timeout_s: float = 5.0) -> None:
         """Stop serving, drop open connections and remove our socket file."""
         if self._thread is None:
+            if self._listener is not None:  # claimed, never served
+                self._listener.close()
+                self._listener = None
+                self._remove_socket_file()
             return
         self._closing = True
         try:
@@ -321,6 +334,7 @@ class ControlServer:
         for sock in (self._listener, self._wake_r, self._wake_w):
             if sock is not None:
                 sock.close()
+        self._listener = None
         self._selector.close()
         self._remove_socket_file()
 

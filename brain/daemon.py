@@ -114,12 +114,25 @@ class BrainDaemon:
             command.done.set()
 
     def run(self) -> int:
-        if self.session is None:
-            self.session = RobotSession(self.config, clock=RealClock(), log_memory=True)
-        session = self.session
+        # The socket is this daemon's single-instance lock: claim it before the port
+        # (or the memory log) is touched, or a second ``brain run`` would CLOSE the
+        # first one's robot session before finding it in use.
+        server = ControlServer(self.config.daemon.socket, self.handle).claim()
+        try:
+            if self.session is None:
+                self.session = RobotSession(self.config, clock=RealClock(), log_memory=True)
+            self._run_session(self.session, server)
+        finally:
+            server.close()
+        return 0
+
+    def _run_session(self, session: RobotSession, server: ControlServer) -> None:
         with ShutdownSignals(wake=lambda: session.brain.request_stop() if session.brain else None) as signals:
-            session.open()
-            server = ControlServer(self.config.daemon.socket, self.handle)
+            try:
+                session.open()
+            except BaseException:
+                session.close()  # whatever did open (the port, the camera) is released
+                raise
             server.start()
             clock = session.clock
             ping_every_s = self.notifier.watchdog_interval_s()
@@ -142,4 +155,3 @@ class BrainDaemon:
                 server.close()
                 session.close()
         log.info("robot-brain stopped (%s)", signals.signal_name or "quit")
-        return 0

@@ -78,3 +78,47 @@ def test_sigterm_stops_the_motors_and_exits_zero(tmp_path):
     assert not os.path.exists(config.daemon.socket)
     assert os.path.exists(config.daemon.memory_log)
     read_dataset(tmp_path / "dataset")  # whatever was recorded is readable
+
+
+class RecordingSession:
+    """Stands in for the robot session: records whether the daemon touched the robot."""
+
+    def __init__(self) -> None:
+        self.opened = False
+        self.closed = False
+
+    def open(self):
+        self.opened = True
+        return self
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def test_a_second_daemon_refuses_before_it_touches_the_robot(tmp_path):
+    from brain.control import ControlServer, SocketInUse
+
+    config = daemon_config(tmp_path, "daemon-second")
+    first = ControlServer(config.daemon.socket, lambda request: {"ok": True, "result": "first"}).start()
+    try:
+        second = RecordingSession()
+        with pytest.raises(SocketInUse, match="already listening"):
+            BrainDaemon(config, session=second).run()
+        assert not second.opened, "the second daemon opened the robot's port before refusing"
+        reply = ControlClient(config.daemon.socket).request({"command": "status"})
+        assert reply == {"ok": True, "result": "first"}
+    finally:
+        first.close()
+
+
+def test_a_robot_that_does_not_connect_leaves_no_socket_behind(tmp_path):
+    class Unreachable(RecordingSession):
+        def open(self):
+            from body.errors import PortError
+
+            raise PortError("serial port /dev/ttyS9 does not exist")
+
+    config = daemon_config(tmp_path, "daemon-unreachable")
+    with pytest.raises(Exception, match="ttyS9"):
+        BrainDaemon(config, session=Unreachable()).run()
+    assert not os.path.exists(config.daemon.socket)
