@@ -53,6 +53,8 @@ MAX_REQUEST_BYTES = 64 * 1024  # a longer line is refused and the connection clo
 MAX_REPLY_BYTES = 16 * 1024 * 1024  # the client refuses longer replies
 READ_TIMEOUT_S = 5.0  # a connection without a complete request for this long is closed
 MAX_CONNECTIONS = 32  # more at once get a "busy" reply
+LISTEN_BACKLOG = 128  # connections the kernel queues before the accept loop takes them
+CONNECT_RETRY_S = (0.01, 0.02, 0.05, 0.1, 0.2, 0.4)  # [s] waits before the connect retries on a full queue
 SOCKET_MODE = 0o660
 SOCKET_DIR_MODE = 0o750
 MAX_SOCKET_PATH_BYTES = 107  # sun_path is 108 bytes including the terminating NUL
@@ -367,7 +369,7 @@ class ControlServer:
                 finally:
                     os.umask(old_umask)
             os.chmod(path, SOCKET_MODE)
-            listener.listen(16)
+            listener.listen(LISTEN_BACKLOG)
             listener.setblocking(False)
             info = os.stat(path)
         except OSError as exc:
@@ -644,10 +646,11 @@ def _checked_reply(reply: Any) -> dict:
 class ControlClient:
     """One request, one reply, one connection: what ``brain status`` and the console use."""
 
-    def __init__(self, path: str | Path, timeout_s: float = 5.0) -> None:
+    def __init__(self, path: str | Path, timeout_s: float = 5.0, clock: Clock | None = None) -> None:
+        """``clock``: the wall clock the retries wait on (tests inject one)."""
         self.path = Path(path)
         self.timeout_s = timeout_s
-        self._wall = RealClock()
+        self._wall = clock or RealClock()
 
     def request(self, request: dict) -> dict:
         """Send a request and return the daemon's reply (``ok`` true or false)."""
@@ -656,10 +659,12 @@ class ControlClient:
         except (TypeError, ValueError) as exc:
             raise ControlError(f"cannot send this request to {self.path}: {exc}") from None
         deadline_s = self._wall.now() + self.timeout_s
-        sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        sock = self._connect_retrying(deadline_s)
+        if sock is None:
+            return error_reply(
+                BUSY, f"the daemon at {self.path} has too many connections waiting (its queue is full): try again"
+            )
         try:
-            sock.settimeout(self.timeout_s)
-            self._connect(sock)
             try:
                 try:
                     sock.sendall(line)
@@ -681,9 +686,30 @@ class ControlClient:
             raise CommandRejected(self.path, command, reply["code"], reply["error"])
         return reply.get("result")
 
+    def _connect_retrying(self, deadline_s: float) -> socket.socket | None:
+        """A connected socket, or None when the daemon's listen queue stayed full
+        (a burst of clients: the kernel answers EAGAIN at once instead of waiting)."""
+        for wait_s in (*CONNECT_RETRY_S, None):
+            sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+            try:
+                sock.settimeout(max(0.001, deadline_s - self._wall.now()))
+                self._connect(sock)
+                return sock
+            except BlockingIOError:
+                sock.close()
+            except BaseException:
+                sock.close()
+                raise
+            if wait_s is None or self._wall.now() + wait_s >= deadline_s:
+                return None
+            self._wall.sleep(wait_s)
+        return None
+
     def _connect(self, sock: socket.socket) -> None:
         try:
             sock.connect(os.fspath(self.path))
+        except BlockingIOError:
+            raise  # a full listen queue: the caller retries
         except (FileNotFoundError, ConnectionRefusedError):
             raise DaemonNotRunning(self.path) from None
         except PermissionError:

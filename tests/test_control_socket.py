@@ -571,3 +571,88 @@ def test_a_closed_server_can_start_again(short_dir):
     assert not path.exists()
     with server:
         assert ControlClient(path).call("status") == "again"
+
+
+class FullQueue:
+    """A daemon whose listen queue is full: it never accepts, so a further connect
+    fails with EAGAIN at once, the moment a burst of clients outruns the accept loop."""
+
+    def __init__(self, path: Path) -> None:
+        self.listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        self.listener.bind(os.fspath(path))
+        self.listener.listen(0)
+        self.path = path
+        self.waiting: list[socket.socket] = []
+        self.accepted: list[socket.socket] = []
+        while True:
+            sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+            sock.setblocking(False)
+            try:
+                sock.connect(os.fspath(path))
+            except BlockingIOError:
+                sock.close()
+                break
+            self.waiting.append(sock)
+
+    def drain(self) -> None:
+        """The accept loop catches up: everything queued is accepted and answered,
+        and so is the next connection (a blocking accept on a thread of its own)."""
+        self.listener.setblocking(False)
+        while True:
+            try:
+                self._answer(self.listener.accept()[0])
+            except BlockingIOError:
+                break
+        self.listener.setblocking(True)
+        threading.Thread(target=lambda: self._answer(self.listener.accept()[0]), daemon=True).start()
+
+    def _answer(self, conn: socket.socket) -> None:
+        conn.sendall(b'{"ok": true, "result": "caught up"}\n')
+        self.accepted.append(conn)
+
+    def close(self) -> None:
+        for sock in self.waiting + self.accepted:
+            sock.close()
+        self.listener.close()
+
+
+class SteppingClock:
+    """Wall time for the client that moves only when it sleeps; ``on_sleep`` runs then."""
+
+    def __init__(self, on_sleep=lambda: None) -> None:
+        self.t = 1000.0
+        self.sleeps: list[float] = []
+        self.on_sleep = on_sleep
+
+    def now(self) -> float:
+        return self.t
+
+    def sleep(self, seconds: float) -> None:
+        self.sleeps.append(seconds)
+        self.t += seconds
+        self.on_sleep()
+
+
+def test_a_full_listen_queue_is_answered_busy_not_eagain(short_dir):
+    queue = FullQueue(short_dir / "brain.sock")
+    try:
+        clock = SteppingClock()
+        reply = ControlClient(queue.path, clock=clock).request({"command": "status"})
+        assert reply["ok"] is False and reply["code"] == BUSY
+        assert "Resource temporarily unavailable" not in reply["error"] and str(queue.path) in reply["error"]
+        assert clock.sleeps, "the client gave up without retrying the connect"
+        with pytest.raises(CommandRejected, match="busy"):
+            ControlClient(queue.path, clock=SteppingClock()).call("status")
+    finally:
+        queue.close()
+
+
+def test_a_connect_retried_after_a_full_queue_gets_its_reply(short_dir):
+    queue = FullQueue(short_dir / "brain.sock")
+    try:
+        clock = SteppingClock(on_sleep=queue.drain)
+        reply = ControlClient(queue.path, clock=clock).request({"command": "status"})
+        assert reply == {"ok": True, "result": "caught up"}
+        assert len(clock.sleeps) == 1
+    finally:
+        queue.close()
