@@ -5,10 +5,10 @@ Every port is opened with ``serial.serial_for_url``, so a real robot on
 ``fakepioneer://NAME`` are the same to this module. The connection follows ARIA's
 ``ArRobot``:
 
-1. handshake: SYNC0, SYNC1, SYNC2, each answered by the robot; SYNC2's answer names the
-   robot (name, class, subclass), which picks its ``RobotParams``. A robot still
-   serving an earlier client answers with SIPs instead: it is sent CLOSE and the
-   handshake starts again;
+1. handshake (``body.handshake``): CLOSE, then SYNC0, SYNC1, SYNC2, each answered by
+   the robot; SYNC2's answer names the robot (name, class, subclass), which picks its
+   ``RobotParams``. A noisy line gets retries for a while, and the error names what
+   was heard;
 2. OPEN (the SIPs begin), ENABLE the motors;
 3. a heartbeat thread sends PULSE whenever nothing was sent for 500 ms, because the
    robot's own watchdog halts the drives after ~2 s without a command;
@@ -50,6 +50,7 @@ import serial
 from body.arcos import commands as cmd
 from body.arcos.params import RobotParams, params_for
 from body.arcos.receiver import PacketReceiver
+from body.handshake import HANDSHAKE_BUDGET_S, HANDSHAKE_TRIES, Handshake
 from body.arcos.sip import (
     SYNC2_REPLY,
     OdometryTracker,
@@ -78,7 +79,8 @@ ROBOT_WATCHDOG_S = 2.0  # [s] the firmware halts the drives after this long with
 ESTOP_AFTER_S = 0.2  # [s] after a stale-SIP STOP, E_STOP this much later
 PULSE_INTERVAL_S = 0.5  # [s] send PULSE when nothing else was sent for this long
 BACKOFF_S = (1.0, 2.0, 4.0, 8.0)  # [s] waits before reconnect attempts 1, 2, 3, 4..
-_OPEN_ROUNDS = 3  # handshake + OPEN rounds before a robot that never sends SIPs is given up
+_OPEN_ROUNDS = 5  # handshake + OPEN rounds before a robot that never sends SIPs is given up
+_OPEN_WINDOWS = 3  # open_timeout_s windows to wait for an intact SIP while bytes do arrive
 
 
 class LinkStatus(Enum):
@@ -200,7 +202,8 @@ class PioneerClient:
         pulse_interval_s: float = PULSE_INTERVAL_S,
         read_timeout_s: float = 0.1,
         reply_timeout_s: float = 0.5,
-        handshake_tries: int = 8,
+        handshake_tries: int = HANDSHAKE_TRIES,
+        handshake_budget_s: float = HANDSHAKE_BUDGET_S,
         open_timeout_s: float = 2.0,
         backoff_s: Sequence[float] = BACKOFF_S,
         max_reconnect_attempts: int = 5,
@@ -224,6 +227,7 @@ class PioneerClient:
         self._read_timeout_s = float(read_timeout_s)
         self._reply_timeout_s = float(reply_timeout_s)
         self._handshake_tries = int(handshake_tries)
+        self._handshake_budget_s = float(handshake_budget_s)
         self._open_timeout_s = float(open_timeout_s)
         self._backoff_s = tuple(backoff_s) or (1.0,)
         self._max_reconnect_attempts = int(max_reconnect_attempts)
@@ -434,63 +438,13 @@ class PioneerClient:
         self.send(cmd.enable(True))
 
     def _handshake(self, port) -> RobotIdentity:
-        receiver = PacketReceiver()
+        return Handshake(
+            self.url, self._clock, self, baud=self._baud, reply_timeout_s=self._reply_timeout_s,
+            tries=self._handshake_tries, budget_s=self._handshake_budget_s,
+        ).run(port)
+
+    def _forget_backlog(self) -> None:
         self._backlog.clear()
-        raw_bytes = 0
-        seen: list[str] = []
-        closed_running = False
-        # A session still open on the robot (ours before the link broke, or another
-        # client's) would take every SYNC0 as a PULSE and keep driving: end it first.
-        self._write_raw(port, cmd.close())
-        for _attempt in range(self._handshake_tries):
-            self._write_raw(port, cmd.sync(cmd.SYNC0))
-            step = 0
-            while True:
-                payload, got = self._read_packet(port, receiver, self._reply_timeout_s)
-                raw_bytes += got
-                if payload is None:
-                    break
-                if is_sip(payload):
-                    if not closed_running:
-                        # An earlier client's session still runs: end it, let the
-                        # robot fall quiet, forget what it sent meanwhile.
-                        self._write_raw(port, cmd.close())
-                        closed_running = True
-                        self._clock.sleep(self._reply_timeout_s)
-                        port.reset_input_buffer()
-                        receiver = PacketReceiver()
-                        self._backlog.clear()
-                    break
-                seen.append(f"0x{payload[0]:02X}")
-                if step == 0 and payload == bytes((cmd.SYNC0,)):
-                    self._write_raw(port, cmd.sync(cmd.SYNC1))
-                    step = 1
-                elif step == 1 and payload == bytes((cmd.SYNC1,)):
-                    self._write_raw(port, cmd.sync(cmd.SYNC2))
-                    step = 2
-                elif step == 2 and payload[:1] == bytes((SYNC2_REPLY,)):
-                    try:
-                        return decode_sync2_reply(payload)
-                    except PacketError as exc:
-                        raise HandshakeError(
-                            f"robot on {self.url} sent a garbled SYNC2 reply: {exc}"
-                        ) from None
-        tries = self._handshake_tries
-        if raw_bytes == 0:
-            raise HandshakeError(
-                f"nothing answered the ARCOS handshake on {self.url} after {tries} tries: "
-                "is the robot switched on and this its port?"
-            )
-        if not seen and not closed_running:
-            raise HandshakeError(
-                f"{self.url} answered the handshake with {raw_bytes} bytes of garbage, no ARCOS packet: "
-                f"check the baud rate ({self._baud} for a Pioneer 2) and that this port is the robot's"
-            )
-        got = ", ".join(seen[-6:]) or "only SIPs"
-        raise HandshakeError(
-            f"robot on {self.url} never completed SYNC0/SYNC1/SYNC2 in {tries} tries (got {got}): "
-            "power-cycle the robot and try again"
-        )
 
     def _shake_hands_and_open(self, port) -> tuple[RobotIdentity, RobotParams, PacketReceiver, bytes]:
         """Handshake, then OPEN and the first SIP. A lost OPEN leaves the robot
@@ -512,15 +466,22 @@ class PioneerClient:
         """OPEN, then wait for the first SIP; its payload, or None if none came."""
         self._write_raw(port, cmd.open_())
         deadline = self._clock.now() + self._open_timeout_s
-        while self._clock.now() < deadline:
-            payload, _ = self._read_packet(port, receiver, deadline - self._clock.now())
+        heard, windows = 0, 1
+        while True:
+            if self._clock.now() >= deadline:
+                if not heard or windows >= _OPEN_WINDOWS:
+                    return None
+                # Bytes arrive but no intact SIP yet: a noisy line, not a lost OPEN.
+                heard, windows = 0, windows + 1
+                deadline += self._open_timeout_s
+            payload, got = self._read_packet(port, receiver, deadline - self._clock.now())
+            heard += got
             if payload is not None and is_sip(payload):
                 try:
                     decode_sip(payload, params)
                 except PacketError:
                     continue
                 return payload
-        return None
 
     def _read_packet(self, port, receiver: PacketReceiver, timeout_s: float) -> tuple[bytes | None, int]:
         """The next packet within ``timeout_s`` [s], and how many raw bytes arrived.

@@ -235,3 +235,35 @@ def test_compose_and_relative_are_inverse():
     p = (300.0, 210.0, -150.0)
     back = compose(origin, relative(origin, p))
     assert back == pytest.approx(p)
+
+
+@needs_fake
+def test_the_handshake_gets_through_a_noisy_line(clock):
+    # 2% of the bytes dropped and 2% bit-flipped, both ways: a link that still runs
+    # at 1%. A round of six packets rarely survives; the handshake keeps trying.
+    connected = []
+    for seed in range(20):
+        name = f"client{next(_names)}"
+        register_fake_robot(name, clock=clock, seed=seed, drop=0.02, corrupt=0.02)
+        try:
+            with PioneerClient(f"fakepioneer://{name}", clock, stop_at_exit=False, warn=lambda _m: None) as client:
+                connected.append(client.identity.name == "FakePioneer")
+        except HandshakeError as exc:
+            connected.append(str(exc))
+        finally:
+            unregister_fake_robot(name)
+    assert connected == [True] * 20
+
+
+@needs_fake
+def test_a_handshake_lost_in_noise_names_the_noise(clock):
+    name = f"client{next(_names)}"
+    register_fake_robot(name, clock=clock, seed=3, drop=0.06, corrupt=0.06)
+    try:
+        with pytest.raises(HandshakeError) as caught:
+            PioneerClient(f"fakepioneer://{name}", clock, stop_at_exit=False, handshake_budget_s=5.0).connect()
+        message = str(caught.value)
+        assert "noisy" in message and "checksum" in message and f"fakepioneer://{name}" in message
+        assert "power-cycle" not in message and "\n" not in message
+    finally:
+        unregister_fake_robot(name)
