@@ -247,6 +247,23 @@ class _Connection:
 _UMASK_LOCK = threading.Lock()
 
 
+def daemon_listening(path: str | Path) -> bool:
+    """True when a live process accepts connections on the unix socket ``path``."""
+    probe = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    probe.settimeout(1.0)
+    try:
+        probe.connect(os.fspath(path))
+    except (FileNotFoundError, ConnectionRefusedError):
+        return False
+    except (socket.timeout, BlockingIOError):
+        return True  # its backlog is full: something is listening
+    except OSError as exc:
+        raise ControlError(f"cannot check the control socket {path}: {exc.strerror}") from None
+    finally:
+        probe.close()
+    return True
+
+
 class ControlServer:
     """Listens on ``path`` and answers each request line with ``handler(request)``.
 
@@ -408,21 +425,7 @@ class ControlServer:
             raise ControlError(f"cannot check the control socket {path}: {exc.strerror}") from None
         if not stat.S_ISSOCK(info.st_mode):
             raise ControlError(f"{path} exists and is not a socket: remove it or set daemon.socket to another path")
-        probe = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-        probe.settimeout(1.0)
-        try:
-            probe.connect(os.fspath(path))
-        except ConnectionRefusedError:
-            live = False
-        except socket.timeout:
-            live = True  # its backlog is full: something is listening
-        except OSError as exc:
-            raise ControlError(f"cannot check the control socket {path}: {exc.strerror}") from None
-        else:
-            live = True
-        finally:
-            probe.close()
-        if live:
+        if daemon_listening(path):
             raise SocketInUse(
                 f"a robot-brain daemon is already listening on {path}: stop it first or set daemon.socket to another path"
             )

@@ -122,3 +122,21 @@ def test_a_robot_that_does_not_connect_leaves_no_socket_behind(tmp_path):
     with pytest.raises(Exception, match="ttyS9"):
         BrainDaemon(config, session=Unreachable()).run()
     assert not os.path.exists(config.daemon.socket)
+
+
+@pytest.mark.parametrize("command", [["status"], ["stop"], ["train", "--steps", "3"]])
+def test_standalone_commands_leave_a_daemons_robot_alone(tmp_path, command):
+    from click.testing import CliRunner
+
+    from brain.cli import cli
+    from brain.control import ControlServer, SocketInUse
+
+    path = tmp_path / "robot.yaml"
+    socket_path = tmp_path / "run" / "brain.sock"
+    path.write_text(yaml.safe_dump({"robot": {"port": "/dev/ttyDOESNOTEXIST"},
+                                    "daemon": {"socket": str(socket_path)}}))
+    with ControlServer(socket_path, lambda request: {"ok": True, "result": None}):
+        result = CliRunner().invoke(cli, [*command, "--standalone", "--config", str(path)])
+    assert isinstance(result.exception, SocketInUse), result.output
+    message = str(result.exception)
+    assert str(socket_path) in message and "/dev/ttyDOESNOTEXIST" in message and "--standalone" in message

@@ -31,6 +31,22 @@ def _ask_daemon(config: BrainConfig, socket_path: str | None, request: dict) -> 
     return reply["result"]
 
 
+def _refuse_if_a_daemon_drives(config: BrainConfig, socket_path: str | None) -> None:
+    """A standalone session on a real robot's port would CLOSE a running daemon's
+    session (every handshake begins with CLOSE): refuse while one answers. The
+    simulator's robot lives in each process, so it is never shared."""
+    if config.uses_simulator:
+        return
+    from brain.control import SocketInUse, daemon_listening
+
+    path = socket_path or config.daemon.socket
+    if daemon_listening(path):
+        raise SocketInUse(
+            f"a robot-brain daemon answers on {path} and drives the robot on {config.robot.port}: "
+            "leave out --standalone to ask it, or stop the daemon first (systemctl stop robot-brain)"
+        )
+
+
 def _echo_status(status: dict) -> None:
     pose = status.get("pose")
     click.echo(f"mode: {status.get('mode')}   link: {status.get('link')}   camera: {status.get('camera')}")
@@ -66,6 +82,7 @@ def status(config_path, socket_path, standalone, as_json):
     if standalone:
         from brain.session import RobotSession
 
+        _refuse_if_a_daemon_drives(config, socket_path)
         with RobotSession(config) as session:
             result = session.status()
     else:
@@ -109,6 +126,7 @@ def train(config_path, socket_path, standalone, auto, steps, dataset):
         return
     from brain.session import RobotSession
 
+    _refuse_if_a_daemon_drives(config, socket_path)
     if not auto:
         _standalone_teleop(config, record=True, dataset=dataset)
         return
@@ -147,6 +165,7 @@ def navigate(config_path, socket_path, standalone, goal, goal_now, model, planne
     from brain.session import RobotSession
     from memory.dataset import load_picture
 
+    _refuse_if_a_daemon_drives(config, socket_path)
     navigator = open_navigator(config, model, planner)
     with RobotSession(config) as session:
         navigator.set_goal_picture(session.take_picture() if goal_now else load_picture(goal))
@@ -169,6 +188,7 @@ def stop(config_path, socket_path, standalone):
         from body.client import PioneerClient
         from body.arcos import commands
 
+        _refuse_if_a_daemon_drives(config, socket_path)
         with PioneerClient(config.robot.port, RealClock(), config.robot.params, config.robot.baud) as client:
             client.send(commands.stop())
         click.echo(f"sent STOP to {config.robot.port}")
@@ -223,6 +243,7 @@ def teleop(config_path, socket_path, standalone, record, dataset):
     r toggles recording, q quits."""
     config = load_config(config_path)
     if standalone:
+        _refuse_if_a_daemon_drives(config, socket_path)
         _standalone_teleop(config, record, dataset)
         return
     from brain.control import ControlClient
