@@ -288,19 +288,29 @@ class PioneerClient:
             if self._link.status == LinkStatus.CONNECTED:
                 self._send_now(cmd.stop())
                 self._send_now(cmd.close())
-            self._closing = True
-            self._clock.notify()
-            port = self._port
-            if port is not None:
-                try:
-                    port.cancel_read()
-                except (AttributeError, OSError, serial.SerialException):
-                    pass
-            for thread in self._threads:
-                self._clock.join(thread, 2.0)
-            self._threads = []
-            self._close_port()
-            self._set_link(LinkStatus.CLOSED, "closed by the client")
+            self._end("closed by the client")
+
+    def abandon(self) -> None:
+        """The process dies: the threads end and the port closes with nothing more
+        sent (no STOP, no CLOSE), so the robot is left to its own watchdog. For tests
+        and the soak benchmark, which kill a brain without killing their own process."""
+        with self._clock.participant():
+            self._end("abandoned: the process died")
+
+    def _end(self, reason: str) -> None:
+        self._closing = True
+        self._clock.notify()
+        port = self._port
+        if port is not None:
+            try:
+                port.cancel_read()
+            except (AttributeError, OSError, serial.SerialException):
+                pass
+        for thread in self._threads:
+            self._clock.join(thread, 2.0)
+        self._threads = []
+        self._close_port()
+        self._set_link(LinkStatus.CLOSED, reason)
         try:
             atexit.unregister(self.close)
         except Exception:  # interpreter shutting down

@@ -119,10 +119,13 @@ def test_a_dead_client_leaves_the_robot_stopped_by_its_watchdog(fake, clock):
     client.connect()
     client.send(cmd.vel(300))
     clock.sleep(0.5)
-    client._closing = True  # the process dies: its threads stop, nothing more is sent
+    died_s = clock.now()
+    client.abandon()  # the process dies: its threads stop, nothing more is sent
+    assert client.link.status == LinkStatus.CLOSED
     clock.sleep(3.0)
     assert robot.watchdog_tripped
     assert not robot.moving
+    assert not [c for c in robot.received if c.time_s > died_s]
 
 
 @needs_fake
