@@ -373,7 +373,7 @@ class PioneerClient:
         return self._send_now(frame)
 
     def _send_now(self, frame: bytes) -> bool:
-        if self._link.status != LinkStatus.CONNECTED:
+        if self._link.status != LinkStatus.CONNECTED or self._closing:
             return False
         with self._write_lock:
             port = self._port
