@@ -52,13 +52,11 @@ from body.arcos.params import RobotParams, params_for
 from body.arcos.receiver import PacketReceiver
 from body.handshake import HANDSHAKE_BUDGET_S, HANDSHAKE_TRIES, Handshake
 from body.arcos.sip import (
-    SYNC2_REPLY,
     OdometryTracker,
     RobotIdentity,
     SonarMerger,
     SonarReading,
     decode_sip,
-    decode_sync2_reply,
     is_sip,
     normalize_deg,
 )
