@@ -5,10 +5,10 @@ Every port is opened with ``serial.serial_for_url``, so a real robot on
 ``fakepioneer://NAME`` are the same to this module. The connection follows ARIA's
 ``ArRobot``:
 
-1. handshake: SYNC0, SYNC1, SYNC2, each answered by the robot; SYNC2's answer names the
-   robot (name, class, subclass), which picks its ``RobotParams``. A robot still
-   serving an earlier client answers with SIPs instead: it is sent CLOSE and the
-   handshake starts again;
+1. handshake (``body.handshake``): CLOSE, then SYNC0, SYNC1, SYNC2, each answered by
+   the robot; SYNC2's answer names the robot (name, class, subclass), which picks its
+   ``RobotParams``. A noisy line gets retries for a while, and the error names what
+   was heard;
 2. OPEN (the SIPs begin), ENABLE the motors;
 3. a heartbeat thread sends PULSE whenever nothing was sent for 500 ms, because the
    robot's own watchdog halts the drives after ~2 s without a command;
@@ -17,6 +17,15 @@ Every port is opened with ``serial.serial_for_url``, so a real robot on
    listeners; it drops the connection with a readable reason when no SIP arrived for
    ``sip_timeout_s`` (ARIA's 8 s) or the port fails, then reconnects with growing
    back-off (1, 2, 4, 8 s) until a retry limit, after which the link is FATAL.
+
+A link can die one way: the robot's SIPs stop while our commands still reach it.
+Then the robot drives on blind, and every PULSE (or handshake SYNC0, the same
+command 0 to an open robot) feeds its watchdog. So SIPs older than ``sip_stale_s``
+(default 1 s, below the robot's 2 s watchdog) make the client send STOP, then
+E_STOP (the robot cannot be seen, so it counts as still moving), and then nothing
+else: no PULSE, no command, until a fresh SIP arrives, so the robot's own watchdog
+halts it too. Every handshake begins with CLOSE, so a session the robot still
+keeps open is ended rather than kept alive by the SYNC packets.
 
 The pose in ``RobotState`` starts at (0, 0, 0) when the client connects and stays
 continuous across reconnects (the robot may reset its odometry on OPEN): a
@@ -41,14 +50,13 @@ import serial
 from body.arcos import commands as cmd
 from body.arcos.params import RobotParams, params_for
 from body.arcos.receiver import PacketReceiver
+from body.handshake import HANDSHAKE_BUDGET_S, HANDSHAKE_TRIES, Handshake
 from body.arcos.sip import (
-    SYNC2_REPLY,
     OdometryTracker,
     RobotIdentity,
     SonarMerger,
     SonarReading,
     decode_sip,
-    decode_sync2_reply,
     is_sip,
     normalize_deg,
 )
@@ -64,9 +72,13 @@ _log = logging.getLogger(__name__)
 Pose = tuple[float, float, float]  # (x_mm, y_mm, theta_deg)
 
 SIP_TIMEOUT_S = 8.0  # [s] ARIA's connection timeout: no SIP for this long = link lost
+SIP_STALE_S = 1.0  # [s] no SIP for this long: stop the robot and stop feeding its watchdog
+ROBOT_WATCHDOG_S = 2.0  # [s] the firmware halts the drives after this long without a command
+ESTOP_AFTER_S = 0.2  # [s] after a stale-SIP STOP, E_STOP this much later
 PULSE_INTERVAL_S = 0.5  # [s] send PULSE when nothing else was sent for this long
 BACKOFF_S = (1.0, 2.0, 4.0, 8.0)  # [s] waits before reconnect attempts 1, 2, 3, 4..
-_OPEN_ROUNDS = 3  # handshake + OPEN rounds before a robot that never sends SIPs is given up
+_OPEN_ROUNDS = 5  # handshake + OPEN rounds before a robot that never sends SIPs is given up
+_OPEN_WINDOWS = 3  # open_timeout_s windows to wait for an intact SIP while bytes do arrive
 
 
 class LinkStatus(Enum):
@@ -188,22 +200,32 @@ class PioneerClient:
         pulse_interval_s: float = PULSE_INTERVAL_S,
         read_timeout_s: float = 0.1,
         reply_timeout_s: float = 0.5,
-        handshake_tries: int = 8,
+        handshake_tries: int = HANDSHAKE_TRIES,
+        handshake_budget_s: float = HANDSHAKE_BUDGET_S,
         open_timeout_s: float = 2.0,
         backoff_s: Sequence[float] = BACKOFF_S,
         max_reconnect_attempts: int = 5,
         stop_at_exit: bool = True,
         warn: Callable[[str], None] | None = None,
+        sip_stale_s: float = SIP_STALE_S,
     ) -> None:
+        if not 0.0 < sip_stale_s < min(ROBOT_WATCHDOG_S, sip_timeout_s):
+            raise BodyError(
+                f"stale-SIP bound sip_stale_s = {sip_stale_s} s for {port_url} must be above 0 and below "
+                f"the robot's {ROBOT_WATCHDOG_S:.0f} s watchdog and sip_timeout_s ({sip_timeout_s} s): "
+                f"use {SIP_STALE_S} s"
+            )
         self.url = port_url
         self._clock = clock
         self._overrides = dict(params_overrides or {})
         self._baud = baud
         self.sip_timeout_s = float(sip_timeout_s)
+        self.sip_stale_s = float(sip_stale_s)
         self._pulse_interval_s = float(pulse_interval_s)
         self._read_timeout_s = float(read_timeout_s)
         self._reply_timeout_s = float(reply_timeout_s)
         self._handshake_tries = int(handshake_tries)
+        self._handshake_budget_s = float(handshake_budget_s)
         self._open_timeout_s = float(open_timeout_s)
         self._backoff_s = tuple(backoff_s) or (1.0,)
         self._max_reconnect_attempts = int(max_reconnect_attempts)
@@ -223,6 +245,8 @@ class PioneerClient:
         self._last_sent_s = clock.now()
         self._last_sip_s = clock.now()
         self._sip_count = 0
+        self._stale_stop_s: float | None = None  # [s, clock] when stale SIPs made us send STOP
+        self._stale_estop_sent = False
         self._receiver = PacketReceiver()
         self._backlog: list[bytes] = []  # packets read ahead during the handshake
         self._odometry: OdometryTracker | None = None
@@ -260,21 +284,31 @@ class PioneerClient:
             return
         with self._clock.participant():
             if self._link.status == LinkStatus.CONNECTED:
-                self.send(cmd.stop())
-                self.send(cmd.close())
-            self._closing = True
-            self._clock.notify()
-            port = self._port
-            if port is not None:
-                try:
-                    port.cancel_read()
-                except (AttributeError, OSError, serial.SerialException):
-                    pass
-            for thread in self._threads:
-                self._clock.join(thread, 2.0)
-            self._threads = []
-            self._close_port()
-            self._set_link(LinkStatus.CLOSED, "closed by the client")
+                self._send_now(cmd.stop())
+                self._send_now(cmd.close())
+            self._end("closed by the client")
+
+    def abandon(self) -> None:
+        """The process dies: the threads end and the port closes with nothing more
+        sent (no STOP, no CLOSE), so the robot is left to its own watchdog. For tests
+        and the soak benchmark, which kill a brain without killing their own process."""
+        with self._clock.participant():
+            self._end("abandoned: the process died")
+
+    def _end(self, reason: str) -> None:
+        self._closing = True
+        self._clock.notify()
+        port = self._port
+        if port is not None:
+            try:
+                port.cancel_read()
+            except (AttributeError, OSError, serial.SerialException):
+                pass
+        for thread in self._threads:
+            self._clock.join(thread, 2.0)
+        self._threads = []
+        self._close_port()
+        self._set_link(LinkStatus.CLOSED, reason)
         try:
             atexit.unregister(self.close)
         except Exception:  # interpreter shutting down
@@ -303,6 +337,11 @@ class PioneerClient:
         return self._link.status == LinkStatus.CONNECTED
 
     @property
+    def sips_stale(self) -> bool:
+        """True while SIPs are older than ``sip_stale_s``: commands are refused."""
+        return self._stale_stop_s is not None
+
+    @property
     def clock(self) -> Clock:
         return self._clock
 
@@ -325,8 +364,14 @@ class PioneerClient:
         return lambda: self._link_listeners.remove(listener) if listener in self._link_listeners else None
 
     def send(self, frame: bytes) -> bool:
-        """Write one command packet; False (nothing written) while the link is down."""
-        if self._link.status != LinkStatus.CONNECTED:
+        """Write one command packet; False (nothing written) while the link is down
+        or the SIPs are stale (the robot cannot be seen: only STOP and E_STOP go out)."""
+        if self._stale_stop_s is not None and frame not in (cmd.stop(), cmd.e_stop()):
+            return False
+        return self._send_now(frame)
+
+    def _send_now(self, frame: bytes) -> bool:
+        if self._link.status != LinkStatus.CONNECTED or self._closing:
             return False
         with self._write_lock:
             port = self._port
@@ -385,6 +430,8 @@ class PioneerClient:
             self.identity, self.params = identity, params
             self._odometry = OdometryTracker(params)
             self._session_origin = None
+            self._stale_stop_s = None
+            self._stale_estop_sent = False
             self._last_sent_s = self._clock.now()
         sessions = self._link.sessions + 1
         self._last_sip_s = self._clock.now()
@@ -399,60 +446,13 @@ class PioneerClient:
         self.send(cmd.enable(True))
 
     def _handshake(self, port) -> RobotIdentity:
-        receiver = PacketReceiver()
+        return Handshake(
+            self.url, self._clock, self, baud=self._baud, reply_timeout_s=self._reply_timeout_s,
+            tries=self._handshake_tries, budget_s=self._handshake_budget_s,
+        ).run(port)
+
+    def _forget_backlog(self) -> None:
         self._backlog.clear()
-        raw_bytes = 0
-        seen: list[str] = []
-        closed_running = False
-        for _attempt in range(self._handshake_tries):
-            self._write_raw(port, cmd.sync(cmd.SYNC0))
-            step = 0
-            while True:
-                payload, got = self._read_packet(port, receiver, self._reply_timeout_s)
-                raw_bytes += got
-                if payload is None:
-                    break
-                if is_sip(payload):
-                    if not closed_running:
-                        # An earlier client's session still runs: end it, let the
-                        # robot fall quiet, forget what it sent meanwhile.
-                        self._write_raw(port, cmd.close())
-                        closed_running = True
-                        self._clock.sleep(self._reply_timeout_s)
-                        port.reset_input_buffer()
-                        receiver = PacketReceiver()
-                        self._backlog.clear()
-                    break
-                seen.append(f"0x{payload[0]:02X}")
-                if step == 0 and payload == bytes((cmd.SYNC0,)):
-                    self._write_raw(port, cmd.sync(cmd.SYNC1))
-                    step = 1
-                elif step == 1 and payload == bytes((cmd.SYNC1,)):
-                    self._write_raw(port, cmd.sync(cmd.SYNC2))
-                    step = 2
-                elif step == 2 and payload[:1] == bytes((SYNC2_REPLY,)):
-                    try:
-                        return decode_sync2_reply(payload)
-                    except PacketError as exc:
-                        raise HandshakeError(
-                            f"robot on {self.url} sent a garbled SYNC2 reply: {exc}"
-                        ) from None
-        tries = self._handshake_tries
-        if raw_bytes == 0:
-            raise HandshakeError(
-                f"nothing answered the ARCOS handshake on {self.url} after {tries} tries: "
-                "is the robot switched on and this its port?"
-            )
-        if not seen and not closed_running:
-            raise HandshakeError(
-                f"{self.url} answered the handshake with {raw_bytes} bytes of garbage, no ARCOS packet: "
-                f"check the baud rate ({self._baud} for a Pioneer 2) and that this port is the robot's"
-            )
-        got = ", ".join(seen[-6:]) or "only SIPs"
-        raise HandshakeError(
-            f"robot on {self.url} never completed SYNC0/SYNC1/SYNC2 in {tries} tries (got {got}): "
-            "power-cycle the robot and try again"
-        )
 
     def _shake_hands_and_open(self, port) -> tuple[RobotIdentity, RobotParams, PacketReceiver, bytes]:
         """Handshake, then OPEN and the first SIP. A lost OPEN leaves the robot
@@ -474,15 +474,22 @@ class PioneerClient:
         """OPEN, then wait for the first SIP; its payload, or None if none came."""
         self._write_raw(port, cmd.open_())
         deadline = self._clock.now() + self._open_timeout_s
-        while self._clock.now() < deadline:
-            payload, _ = self._read_packet(port, receiver, deadline - self._clock.now())
+        heard, windows = 0, 1
+        while True:
+            if self._clock.now() >= deadline:
+                if not heard or windows >= _OPEN_WINDOWS:
+                    return None
+                # Bytes arrive but no intact SIP yet: a noisy line, not a lost OPEN.
+                heard, windows = 0, windows + 1
+                deadline += self._open_timeout_s
+            payload, got = self._read_packet(port, receiver, deadline - self._clock.now())
+            heard += got
             if payload is not None and is_sip(payload):
                 try:
                     decode_sip(payload, params)
                 except PacketError:
                     continue
                 return payload
-        return None
 
     def _read_packet(self, port, receiver: PacketReceiver, timeout_s: float) -> tuple[bytes | None, int]:
         """The next packet within ``timeout_s`` [s], and how many raw bytes arrived.
@@ -529,11 +536,27 @@ class PioneerClient:
             if is_sip(payload):
                 self._on_sip(payload)
         silent_s = self._clock.now() - self._last_sip_s
+        if silent_s > self.sip_stale_s and not self._closing:
+            self._stop_blind(silent_s)
         if silent_s > self.sip_timeout_s and not self._closing:
             self._lose(
                 f"no SIP from the robot on {self.url} for {silent_s:.1f} s "
                 "(robot switched off, cable loose, or another program on the port?)"
             )
+
+    def _stop_blind(self, silent_s: float) -> None:
+        """SIPs are stale: STOP, E_STOP a little later, then stay quiet."""
+        now = self._clock.now()
+        if self._stale_stop_s is None:
+            self._stale_stop_s = now
+            self._warn(
+                f"no SIP from the robot on {self.url} for {silent_s:.1f} s: stopping it and "
+                "sending nothing more until it is heard again"
+            )
+            self._send_now(cmd.stop())
+        elif not self._stale_estop_sent and now - self._stale_stop_s >= ESTOP_AFTER_S:
+            self._stale_estop_sent = True
+            self._send_now(cmd.e_stop())
 
     def _on_sip(self, payload: bytes) -> None:
         params, tracker = self.params, self._odometry
@@ -550,6 +573,10 @@ class PioneerClient:
         self._sonar.update(sip, now)
         self._sip_count += 1
         self._last_sip_s = now
+        if self._stale_stop_s is not None:
+            self._warn(f"robot on {self.url} heard again after {now - self._stale_stop_s:.1f} s stopped")
+            self._stale_stop_s = None
+            self._stale_estop_sent = False
         rot_vel = sip.rot_vel_deg_s
         if rot_vel is None:
             rot_vel = math.degrees((sip.right_vel_mm_s - sip.left_vel_mm_s) / 2.0 * params.diff_conv_factor)

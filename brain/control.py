@@ -53,6 +53,8 @@ MAX_REQUEST_BYTES = 64 * 1024  # a longer line is refused and the connection clo
 MAX_REPLY_BYTES = 16 * 1024 * 1024  # the client refuses longer replies
 READ_TIMEOUT_S = 5.0  # a connection without a complete request for this long is closed
 MAX_CONNECTIONS = 32  # more at once get a "busy" reply
+LISTEN_BACKLOG = 128  # connections the kernel queues before the accept loop takes them
+CONNECT_RETRY_S = (0.01, 0.02, 0.05, 0.1, 0.2, 0.4)  # [s] waits before the connect retries on a full queue
 SOCKET_MODE = 0o660
 SOCKET_DIR_MODE = 0o750
 MAX_SOCKET_PATH_BYTES = 107  # sun_path is 108 bytes including the terminating NUL
@@ -245,6 +247,23 @@ class _Connection:
 _UMASK_LOCK = threading.Lock()
 
 
+def daemon_listening(path: str | Path) -> bool:
+    """True when a live process accepts connections on the unix socket ``path``."""
+    probe = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    probe.settimeout(1.0)
+    try:
+        probe.connect(os.fspath(path))
+    except (FileNotFoundError, ConnectionRefusedError):
+        return False
+    except (socket.timeout, BlockingIOError):
+        return True  # its backlog is full: something is listening
+    except OSError as exc:
+        raise ControlError(f"cannot check the control socket {path}: {exc.strerror}") from None
+    finally:
+        probe.close()
+    return True
+
+
 class ControlServer:
     """Listens on ``path`` and answers each request line with ``handler(request)``.
 
@@ -287,12 +306,21 @@ class ControlServer:
         self._closing = False
 
     # -- lifecycle ----------------------------------------------------------
+    def claim(self) -> "ControlServer":
+        """Bind the socket now, refusing one a live daemon answers on (errors surface
+        here, in the caller), and serve later with ``start()``: a daemon claims its
+        socket before it touches the robot. Clients connecting meanwhile wait in the
+        listen backlog."""
+        if self._listener is None:
+            self._listener = self._bind()
+        return self
+
     def start(self) -> "ControlServer":
-        """Bind the socket (errors surface here, in the caller) and start serving."""
+        """Bind the socket unless ``claim()`` did (errors surface here) and start serving."""
         if self._thread is not None:
             return self
         self._closing = False
-        self._listener = self._bind()
+        self.claim()
         self._selector = selectors.DefaultSelector()
         self._wake_r, self._wake_w = socket.socketpair()
         self._wake_r.setblocking(False)
@@ -308,6 +336,10 @@ class ControlServer:
     def close(self, timeout_s: float = 5.0) -> None:
         """Stop serving, drop open connections and remove our socket file."""
         if self._thread is None:
+            if self._listener is not None:  # claimed, never served
+                self._listener.close()
+                self._listener = None
+                self._remove_socket_file()
             return
         self._closing = True
         try:
@@ -321,6 +353,7 @@ class ControlServer:
         for sock in (self._listener, self._wake_r, self._wake_w):
             if sock is not None:
                 sock.close()
+        self._listener = None
         self._selector.close()
         self._remove_socket_file()
 
@@ -353,7 +386,7 @@ class ControlServer:
                 finally:
                     os.umask(old_umask)
             os.chmod(path, SOCKET_MODE)
-            listener.listen(16)
+            listener.listen(LISTEN_BACKLOG)
             listener.setblocking(False)
             info = os.stat(path)
         except OSError as exc:
@@ -392,21 +425,7 @@ class ControlServer:
             raise ControlError(f"cannot check the control socket {path}: {exc.strerror}") from None
         if not stat.S_ISSOCK(info.st_mode):
             raise ControlError(f"{path} exists and is not a socket: remove it or set daemon.socket to another path")
-        probe = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-        probe.settimeout(1.0)
-        try:
-            probe.connect(os.fspath(path))
-        except ConnectionRefusedError:
-            live = False
-        except socket.timeout:
-            live = True  # its backlog is full: something is listening
-        except OSError as exc:
-            raise ControlError(f"cannot check the control socket {path}: {exc.strerror}") from None
-        else:
-            live = True
-        finally:
-            probe.close()
-        if live:
+        if daemon_listening(path):
             raise SocketInUse(
                 f"a robot-brain daemon is already listening on {path}: stop it first or set daemon.socket to another path"
             )
@@ -630,10 +649,11 @@ def _checked_reply(reply: Any) -> dict:
 class ControlClient:
     """One request, one reply, one connection: what ``brain status`` and the console use."""
 
-    def __init__(self, path: str | Path, timeout_s: float = 5.0) -> None:
+    def __init__(self, path: str | Path, timeout_s: float = 5.0, clock: Clock | None = None) -> None:
+        """``clock``: the wall clock the retries wait on (tests inject one)."""
         self.path = Path(path)
         self.timeout_s = timeout_s
-        self._wall = RealClock()
+        self._wall = clock or RealClock()
 
     def request(self, request: dict) -> dict:
         """Send a request and return the daemon's reply (``ok`` true or false)."""
@@ -642,10 +662,12 @@ class ControlClient:
         except (TypeError, ValueError) as exc:
             raise ControlError(f"cannot send this request to {self.path}: {exc}") from None
         deadline_s = self._wall.now() + self.timeout_s
-        sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        sock = self._connect_retrying(deadline_s)
+        if sock is None:
+            return error_reply(
+                BUSY, f"the daemon at {self.path} has too many connections waiting (its queue is full): try again"
+            )
         try:
-            sock.settimeout(self.timeout_s)
-            self._connect(sock)
             try:
                 try:
                     sock.sendall(line)
@@ -667,9 +689,30 @@ class ControlClient:
             raise CommandRejected(self.path, command, reply["code"], reply["error"])
         return reply.get("result")
 
+    def _connect_retrying(self, deadline_s: float) -> socket.socket | None:
+        """A connected socket, or None when the daemon's listen queue stayed full
+        (a burst of clients: the kernel answers EAGAIN at once instead of waiting)."""
+        for wait_s in (*CONNECT_RETRY_S, None):
+            sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+            try:
+                sock.settimeout(max(0.001, deadline_s - self._wall.now()))
+                self._connect(sock)
+                return sock
+            except BlockingIOError:
+                sock.close()
+            except BaseException:
+                sock.close()
+                raise
+            if wait_s is None or self._wall.now() + wait_s >= deadline_s:
+                return None
+            self._wall.sleep(wait_s)
+        return None
+
     def _connect(self, sock: socket.socket) -> None:
         try:
             sock.connect(os.fspath(self.path))
+        except BlockingIOError:
+            raise  # a full listen queue: the caller retries
         except (FileNotFoundError, ConnectionRefusedError):
             raise DaemonNotRunning(self.path) from None
         except PermissionError:
