@@ -9,7 +9,10 @@ import numpy as np
 import pytest
 
 from brain.learning.place_recognition import AppearanceSettings, compass, matching_part
+from brain.learning.pose_graph import wrap
 from brain.learning.pose_map import MapInput, MapSettings, candidate_matches
+from brain.learning.pose_model import PoseModel
+from brain.learning.pose_navigator import PoseNavigator
 from sim.render import Renderer
 from sim.world import load_world
 
@@ -65,3 +68,28 @@ def test_settings_saved_before_the_compass_load_without_a_strip():
     assert old.strip_length == 0 and old.descriptor_length == old.matching_length
     distance, turn = compass(np.zeros(old.descriptor_length), np.zeros((3, old.descriptor_length)), old)
     assert distance.tolist() == [0.0, 0.0, 0.0] and turn.tolist() == [0.0, 0.0, 0.0]
+
+
+def test_a_goal_picture_facing_where_no_training_picture_faced_finds_its_place_and_heading(renderer):
+    """Training pictures on the arena's 500 mm grid facing the four walls, but at
+    the goal's spot only 6 and 12 deg to its right (and none facing
+    that way a step to either side): the first goal place is that spot, at the
+    goal's heading, by the compass."""
+    goal = (1500.0, 2500.0, 180.0)
+    beside = {(1500, 2000), (1500, 3000)}
+    poses = [(x, y, t) for x in range(500, 4000, 500) for y in range(500, 4000, 500) for t in (0.0, 90.0, 180.0, 270.0)
+             if (x, y) not in ((2000, 2000), (3000, 1000), goal[:2]) and not ((x, y) in beside and t == 180.0)]
+    poses += [(goal[0], goal[1], goal[2] + d) for d in (-6.0, -12.0)] + [(goal[0], goal[1], 0.0)]
+    appearances = np.stack([SETTINGS.describe(renderer.render(p)) for p in poses])
+    truth = np.array([(x, y, math.radians(t)) for x, y, t in poses])
+    n = len(poses)
+    motions = np.array([(500.0, 0.0, 0.0), (0.0, 0.0, math.pi / 2), (0.0, 0.0, -math.pi / 2)])
+    model = PoseModel(SETTINGS, MapSettings(), truth, appearances, [f"p{i}" for i in range(n)], np.arange(n),
+                      np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool), ["move", "left", "right"], motions,
+                      match_scales=(0.1, 0.7))
+    goal_picture = Renderer(load_world("default"), 320, 240, seed=9).render(goal)
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0))
+    navigator.set_goal_picture(goal_picture)
+    x, y, theta = navigator.goal_pose
+    assert math.hypot(x - goal[0], y - goal[1]) <= 100.0
+    assert abs(math.degrees(wrap(theta - math.pi))) <= 4.0

@@ -101,7 +101,7 @@ class PoseNavigator:
                  qmdp: bool = False,
                  goal_value: float = 100.0, discount: float = 0.95,
                  learn: bool = True, learn_confidence: float = 0.5, use_compass: bool = True,
-                 compass_sigma: float = 0.05) -> None:
+                 compass_sigma: float = 0.05, goal_compass: float = 0.5) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -135,6 +135,7 @@ class PoseNavigator:
         self.learn = learn
         self.use_compass = bool(use_compass)
         self.compass_sigma = float(compass_sigma)
+        self.goal_compass = float(goal_compass)
         self.learn_confidence = float(learn_confidence)
         self._weighted = _weighted(model.appearances, model)
         self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
@@ -190,6 +191,7 @@ class PoseNavigator:
         self._misses = 0
         goals = self._aim(self._hypotheses[0])
         self._goal_appearance = _weighted(np.asarray(appearance, dtype=np.float32)[None], self.model)[0]
+        self._goal_raw = np.asarray(appearance, dtype=np.float32)
         return goals
 
     def set_goal_pose(self, pose) -> list[int]:
@@ -221,7 +223,13 @@ class PoseNavigator:
             self._aim(self._hypotheses[self._hypothesis])
 
     def _picture_matches_goal(self) -> bool:
-        return float(np.linalg.norm(self._last_weighted - self._goal_appearance)) <= self.goal_match
+        """The last picture is close to the goal picture, as searched, or as the
+        compass slides it (a view a few degrees off)."""
+        if float(np.linalg.norm(self._last_weighted - self._goal_appearance)) <= self.goal_match:
+            return True
+        if not (self.use_compass and self.goal_compass and self.model.appearance.strip_length):
+            return False
+        return float(compass(self._last_raw, self._goal_raw[None], self.model.appearance)[0][0]) <= self.goal_compass
 
     @property
     def goal_states(self) -> list[int]:
@@ -361,6 +369,7 @@ class PoseNavigator:
             return self._turned(appearance, found[0]), weights, float(d[0])
         weighted = _weighted(appearance[None], self.model)
         self._last_weighted = weighted[0]
+        self._last_raw = appearance
         found, distances = nearest(weighted, self._weighted, count or self.matches, reference_sq=self._weighted_sq)
         d = distances[0].astype(np.float64)
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
