@@ -119,37 +119,59 @@ def strip_part(appearances: np.ndarray, settings: AppearanceSettings) -> np.ndar
 
 
 def compass(query: np.ndarray, references: np.ndarray, settings: AppearanceSettings,
-            max_shift: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+            max_shift: int | None = None, block: int = 512) -> tuple[np.ndarray, np.ndarray]:
     """(distance, turn_rad) of query appearances against references (K, D); the
     query is one appearance (D,) or one per reference (K, D). The distance is the
     strips' at their best sideways shift (zero mean and unit length over the
     columns both see; 0 alike .. 2); the turn is how far the query camera is
     turned from the reference's, counter-clockwise positive (the scene moves
-    right in the picture when the camera turns left). Without strips: 0 and 0."""
+    right in the picture when the camera turns left). Without strips: 0 and 0.
+
+    Every shift's overlap sums come from one product of column pairs per
+    reference (its diagonals) and running column sums, in blocks of ``block``."""
     references = np.atleast_2d(references)
     if not settings.strip_length:
         return np.zeros(len(references)), np.zeros(len(references))
     width, height = settings.strip_width, settings.strip_height
     q = strip_part(np.atleast_2d(np.asarray(query, dtype=np.float32)), settings).reshape(-1, height, width)
     r = strip_part(np.asarray(references, dtype=np.float32), settings).reshape(-1, height, width)
-    widest = settings.strip_max_shift if max_shift is None else max_shift
+    widest = min(settings.strip_max_shift if max_shift is None else max_shift, width - 2)
+    distance = np.empty(len(r))
+    turn = np.empty(len(r))
+    for start in range(0, len(r), block):
+        rb = r[start:start + block]
+        qb = q if len(q) == 1 else q[start:start + block]
+        d, shift = _best_shift(qb, rb, widest)
+        distance[start:start + len(rb)] = d
+        turn[start:start + len(rb)] = np.radians(shift * settings.hfov_deg / width)
+    return distance, turn
+
+
+def _best_shift(q: np.ndarray, r: np.ndarray, widest: int) -> tuple[np.ndarray, np.ndarray]:
+    """Best distance and shift [columns] of strips q (1 or K, H, W) against r (K, H, W)."""
+    height, width = r.shape[1], r.shape[2]
+    columns = np.matmul(q.transpose(0, 2, 1).astype(np.float64), r.astype(np.float64))  # (K, W, W)
+    running = [np.concatenate([np.zeros((len(x), 1)), np.cumsum(v, axis=1)], axis=1)
+               for x in (q, r) for v in (x.sum(axis=1, dtype=np.float64), (x.astype(np.float64) ** 2).sum(axis=1))]
+    q_sum, q_sq, r_sum, r_sq = running
     best = np.full(len(r), np.inf)
     best_shift = np.zeros(len(r))
     for shift in range(-widest, widest + 1):
-        if shift >= 0:
-            a, b = _centred(q[:, :, shift:]), _centred(r[:, :, :width - shift])
-        else:
-            a, b = _centred(q[:, :, :width + shift]), _centred(r[:, :, -shift:])
-        distance = np.sqrt(np.maximum(2.0 - 2.0 * np.einsum("khw,khw->k", np.broadcast_to(a, b.shape), b), 0.0))
-        better = distance < best
-        best[better] = distance[better]
+        seen = width - abs(shift)
+        q0, r0 = max(shift, 0), max(-shift, 0)  # first column of each strip in the overlap
+        n = height * seen
+        sa = q_sum[:, q0 + seen] - q_sum[:, q0]
+        sb = r_sum[:, r0 + seen] - r_sum[:, r0]
+        saa = q_sq[:, q0 + seen] - q_sq[:, q0]
+        sbb = r_sq[:, r0 + seen] - r_sq[:, r0]
+        cross = np.trace(columns, offset=-shift, axis1=1, axis2=2)
+        dot = cross - sa * sb / n
+        norms = np.sqrt(np.maximum(saa - sa * sa / n, 1e-12) * np.maximum(sbb - sb * sb / n, 1e-12))
+        d = np.sqrt(np.maximum(2.0 - 2.0 * dot / norms, 0.0))
+        better = d < best
+        best[better] = d[better]
         best_shift[better] = shift
-    return best, np.radians(best_shift * settings.hfov_deg / width)
-
-
-def _centred(strips: np.ndarray) -> np.ndarray:
-    strips = strips - strips.mean(axis=(1, 2), keepdims=True)
-    return strips / np.maximum(np.linalg.norm(strips, axis=(1, 2), keepdims=True), 1e-6)
+    return best, best_shift
 
 
 def nearest(queries: np.ndarray, references: np.ndarray, k: int, block: int = 2048,
