@@ -4,8 +4,9 @@ For N = 2,000 and 20,000 training pictures (a seeded random wander on a 500 mm /
 90 deg grid with turn slip, each picture a random appearance vector of the real
 length that varies smoothly with the true pose), this measures in one run:
 
-* building the pose map (place recognition, placement, relaxation) from the
-  pictures' appearances and odometry (features excluded: they come from the cache);
+* building the pose map (place recognition with the compass, placement,
+  relaxation) from the pictures' appearances and odometry (features excluded:
+  they come from the cache);
 * the peak memory of that build (ru_maxrss of a child process per size);
 * localization + next action per picture of the pose navigator, next to the
   thesis navigator (``Navigator``, 256 cluster states, belief filter) in the same
@@ -67,7 +68,7 @@ def synthetic_run(n: int, seed: int = 0, size_mm: float = 12000.0):
 def build(n: int) -> dict:
     odometry, truth, actions, blocked, appearances = synthetic_run(n)
     segment = segments_of(np.zeros(n), np.arange(n))
-    data = MapInput(appearances, odometry, segment, actions, blocked)
+    data = MapInput(appearances, odometry, segment, actions, blocked, AppearanceSettings())
     began = time.perf_counter()
     result = build_pose_map(data, MapSettings())
     seconds = time.perf_counter() - began
@@ -86,7 +87,7 @@ def per_picture(n: int, steps: int = 200) -> dict:
 
     odometry, truth, actions, blocked, appearances = synthetic_run(n)
     segment = segments_of(np.zeros(n), np.arange(n))
-    data = MapInput(appearances, odometry, segment, actions, blocked)
+    data = MapInput(appearances, odometry, segment, actions, blocked, AppearanceSettings())
     result = build_pose_map(data, MapSettings())
     motions = action_motions(odometry, segment, actions, blocked, 3, np.ones(n, bool))
     pose_model = PoseModel(AppearanceSettings(), MapSettings(), result.poses, appearances,
