@@ -214,3 +214,38 @@ class TextureAtlas:
                     atlas[y0:y0 + padded.shape[0], x0:x0 + padded.shape[1], :3] = padded
                 table[e, lvl] = (x0 + 1, y0 + 1, img.shape[1], img.shape[0])
         return atlas, table
+
+
+# ----------------------------------------------------------------------------------
+# Floors and rugs
+# ----------------------------------------------------------------------------------
+
+
+def paint_patches(image: np.ndarray, patches, bounds: tuple[float, float, float, float]) -> np.ndarray:
+    """The floor image over world ``bounds`` (x0, y0, x1, y1) [mm] (pixel (r, c)
+    shows (x0 + (c + .5) sx, y0 + (r + .5) sy)) with each ``FloorPatch`` painted in
+    its own surface, in order; each texture is made only over its patch's box."""
+    if not patches:
+        return image
+    image = image.copy()
+    h_px, w_px = image.shape[:2]
+    x0, y0, x1, y1 = bounds
+    sx, sy = w_px / (x1 - x0), h_px / (y1 - y0)
+    for patch in patches:
+        corners = np.array(patch.polygon, np.float64)
+        cols = (corners[:, 0] - x0) * sx - 0.5
+        rows = (corners[:, 1] - y0) * sy - 0.5
+        c0, c1 = max(0, int(math.floor(cols.min()))), min(w_px, int(math.ceil(cols.max())) + 1)
+        r0, r1 = max(0, int(math.floor(rows.min()))), min(h_px, int(math.ceil(rows.max())) + 1)
+        if c1 <= c0 or r1 <= r0:
+            continue
+        box = (x0 + c0 / sx, y0 + r0 / sy, x0 + c1 / sx, y0 + r1 / sy)
+        texture = _plane_texture(patch.surface, box, c1 - c0, r1 - r0)
+        mask = np.zeros((r1 - r0, c1 - c0), np.uint8)
+        shift = 4  # sub-pixel corners for fillPoly
+        points = np.round(np.column_stack([cols - c0, rows - r0]) * (1 << shift)).astype(np.int32)
+        cv2.fillPoly(mask, [points], 255, lineType=cv2.LINE_AA, shift=shift)
+        alpha = (mask.astype(np.float32) / 255.0)[:, :, None]
+        window = image[r0:r1, c0:c1]
+        window[:] = (window * (1.0 - alpha) + texture * alpha + 0.5).astype(np.uint8)
+    return image

@@ -47,6 +47,7 @@ from sim.bake import (  # noqa: F401  (re-exported: the renderer's baking lives 
     _person_texture,
     _plane_texture,
     _tiled,
+    paint_patches,
 )
 from sim.errors import SimError
 from sim.world import Surface, World
@@ -254,11 +255,14 @@ class Renderer:
         x0, x1 = float(min(ends[:, 0].min(), ends[:, 2].min())), float(max(ends[:, 0].max(), ends[:, 2].max()))
         y0, y1 = float(min(ends[:, 1].min(), ends[:, 3].min())), float(max(ends[:, 1].max(), ends[:, 3].max()))
         self._inside = (x0 - 1.0, y0 - 1.0, x1 + 1.0, y1 + 1.0)
+        # a face from the floor to this height hides all behind it
+        self._scene_top_mm = max([world.ceiling_height_mm] + [f.top_mm for f in faces])
         self._plane_bounds = (x0 - FLOOR_MARGIN_MM, y0 - FLOOR_MARGIN_MM, x1 + FLOOR_MARGIN_MM, y1 + FLOOR_MARGIN_MM)
 
         # texel size: fine where the robot comes close, coarser far away, within budget
         wanted = [FACE_TEXEL_MM + _distance_to_rect(f.p0, f.p1, world.arena) * TEXEL_GROWTH_PER_MM for f in static]
-        area = sum(math.dist(f.p0, f.p1) * (f.top_mm - f.bottom_mm) / (m * m) * 2 for f, m in zip(static, wanted))
+        area = sum(math.dist(f.p0, f.p1) * (f.top_mm - f.bottom_mm) / (m * m) * (1 if f.one_sided else 2)
+                   for f, m in zip(static, wanted))
         bw, bh = self._plane_bounds[2] - self._plane_bounds[0], self._plane_bounds[3] - self._plane_bounds[1]
         area += bw * bh * (FLOOR_TEXEL_MM**-2 + CEILING_TEXEL_MM**-2)
         stretch = max(1.0, math.sqrt(area / ATLAS_BUDGET_TEXELS))
@@ -297,7 +301,10 @@ class Renderer:
         height = face.top_mm - face.bottom_mm
         w_px = max(2, int(round(length / mm_per_texel)))
         h_px = max(2, int(round(height / mm_per_texel)))
-        base = _tiled(face.surface, length, face.bottom_mm, face.top_mm, w_px, h_px)
+        right_surface, left_surface = face.surface, face.surface_left or face.surface
+        base = _tiled(right_surface, length, face.bottom_mm, face.top_mm, w_px, h_px)
+        base_left = base if left_surface == right_surface else _tiled(left_surface, length, face.bottom_mm,
+                                                                      face.top_mm, w_px, h_px)
         p0, p1 = np.array(face.p0, float), np.array(face.p1, float)
         edge = (p1 - p0) / max(length, 1e-9)
         right = np.array([edge[1], -edge[0]])
@@ -308,16 +315,16 @@ class Renderer:
         points = np.concatenate([np.broadcast_to(grid_xy, (nz, nu, 2)),
                                  (face.top_mm - zs)[:, None, None] * np.ones((nz, nu, 1))], axis=2).reshape(-1, 3)
         ids = []
-        for side in (right, -right):
+        for side, image in ((right, base), (-right, base_left)):
             probe = mid + 30.0 * side
             faces_inside = (self._inside[0] <= probe[0] <= self._inside[2] and self._inside[1] <= probe[1] <= self._inside[3])
             in_obstacle = any(_point_in_convex(tuple(probe), o.polygon) for o in self.world.obstacles if o.height_mm > 0)
-            if not faces_inside or in_obstacle:
+            if not faces_inside or in_obstacle or (face.one_sided and ids):
                 ids.append(None)
                 continue
             normals = np.broadcast_to(np.array([side[0], side[1], 0.0]), points.shape)
             shade = self._light.shade(points, normals).reshape(nz, nu, 3)
-            ids.append(atlas.add(_lit(base, shade)))
+            ids.append(atlas.add(_lit(image, shade)))
         if ids[0] is None and ids[1] is None:
             ids[0] = atlas.add(base)
         return (ids[0] if ids[0] is not None else ids[1], ids[1] if ids[1] is not None else ids[0])
@@ -348,6 +355,8 @@ class Renderer:
         w_px = max(2, int(round((x1 - x0) / mm_per_texel)))
         h_px = max(2, int(round((y1 - y0) / mm_per_texel)))
         base = _plane_texture(surface, bounds, w_px, h_px)
+        if up and height_mm == 0.0:
+            base = paint_patches(base, self.world.floors + self.world.rugs, bounds)
         xs, nx = _grid_centres(x1 - x0, w_px)
         ys, ny = _grid_centres(y1 - y0, h_px)
         gx, gy = np.meshgrid(x0 + xs, y0 + ys)
@@ -487,13 +496,15 @@ class Renderer:
             valid = (depth > NEAR_MM) & (along >= 0.0) & (along <= 1.0)
             row_top = cy - (f * (faces.top - ch)) / depth
             row_bot = cy - (f * (faces.bottom - ch)) / depth
-        # a face covering the whole column hides everything behind it
-        full = valid & (row_top <= 0.0) & (row_bot >= canvas_h)
+        # a face covering the whole column hides everything behind it, and so does a
+        # wall from floor to ceiling: all behind it lies between the two and shrinks
+        full = valid & (((row_top <= 0.0) & (row_bot >= canvas_h)) | ((faces.bottom <= 0.0) & (faces.top >= self._scene_top_mm))[None, :])
         occluder = np.where(full, depth, np.inf).min(axis=1, initial=np.inf)
         key = np.where(valid & (depth <= occluder[:, None]), depth, np.inf)
         n_faces = key.shape[1]
         tops = self._top_spans(cam, dx, dy) if self._tops else None
         if tops is not None:
+            tops = (np.where(tops[0] <= occluder[:, None], tops[0], np.inf), tops[1], tops[2])
             key = np.concatenate([key, tops[0]], axis=1)
             row_top = np.concatenate([row_top, tops[1]], axis=1)
             row_bot = np.concatenate([row_bot, tops[2]], axis=1)

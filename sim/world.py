@@ -25,6 +25,7 @@ import yaml
 import yaml.constructor
 
 from sim.errors import SimError
+from sim.textures import KINDS
 
 WORLDS_DIR = Path(__file__).resolve().parent / "worlds"
 
@@ -44,10 +45,15 @@ class Surface:
 
 @dataclass(frozen=True)
 class Wall:
-    """A vertical rectangle of zero thickness, visible from both sides.
+    """A vertical wall from ``start`` to ``end``, visible from both sides.
 
     It spans heights ``base_mm`` to ``base_mm + height_mm`` above the floor: a poster
-    or window is a wall with ``base_mm > 0`` hung just in front of a lab wall."""
+    or window is a wall with ``base_mm > 0`` hung just in front of a lab wall.
+
+    A building's wall has a ``thickness_mm`` (centred on the line from start to end)
+    and a finish per side: ``left`` is what one sees standing to the left of the
+    line looking along it, ``right`` the other side; either defaults to ``surface``,
+    which also covers the wall's two ends."""
 
     start: tuple[float, float]  # [mm]
     end: tuple[float, float]  # [mm]
@@ -55,10 +61,44 @@ class Wall:
     surface: Surface
     base_mm: float = 0.0
     name: str = ""
+    thickness_mm: float = 0.0  # [mm] 0: a sheet (a poster, an arena fence)
+    left: Surface | None = None
+    right: Surface | None = None
 
     @property
     def top_mm(self) -> float:
         return self.base_mm + self.height_mm
+
+    def outline(self) -> tuple[tuple[float, float], ...]:
+        """The wall's footprint, counter-clockwise (4 corners), or its two ends if it
+        has no thickness [mm]."""
+        if self.thickness_mm <= 0:
+            return (self.start, self.end)
+        (x0, y0), (x1, y1) = self.start, self.end
+        length = math.hypot(x1 - x0, y1 - y0)
+        rx, ry = (y1 - y0) / length * self.thickness_mm / 2, -(x1 - x0) / length * self.thickness_mm / 2
+        return ((x0 + rx, y0 + ry), (x1 + rx, y1 + ry), (x1 - rx, y1 - ry), (x0 - rx, y0 - ry))
+
+    def faces(self, key: str) -> list["Face"]:
+        right, left = self.right or self.surface, self.left or self.surface
+        if self.thickness_mm <= 0:
+            return [Face(self.start, self.end, self.base_mm, self.top_mm, right, key, surface_left=left)]
+        a, b, c, d = self.outline()
+        # each face of the box is seen only from outside, which is its right
+        return [Face(a, b, self.base_mm, self.top_mm, right, f"{key}:right", one_sided=True),
+                Face(b, c, self.base_mm, self.top_mm, self.surface, f"{key}:end", one_sided=True),
+                Face(c, d, self.base_mm, self.top_mm, left, f"{key}:left", one_sided=True),
+                Face(d, a, self.base_mm, self.top_mm, self.surface, f"{key}:start", one_sided=True)]
+
+
+@dataclass(frozen=True)
+class FloorPatch:
+    """A flat region of the floor with its own surface: a room's carpet, a rug, a
+    doormat. It does not block the robot; later patches lie on earlier ones."""
+
+    name: str
+    polygon: tuple[tuple[float, float], ...]  # any simple polygon [mm]
+    surface: Surface
 
 
 @dataclass(frozen=True)
@@ -190,7 +230,11 @@ class Scenario:
 @dataclass(frozen=True)
 class Face:
     """One vertical quad to draw: from ``p0`` to ``p1`` [mm], heights ``bottom_mm``
-    to ``top_mm``; ``key`` is a stable id for texture lookup and caching."""
+    to ``top_mm``; ``key`` is a stable id for texture lookup and caching.
+
+    ``surface`` is seen from the face's right (looking from p0 to p1),
+    ``surface_left`` (default: the same) from its left; a ``one_sided`` face is
+    never seen from its left (a side of a solid wall)."""
 
     p0: tuple[float, float]
     p1: tuple[float, float]
@@ -198,6 +242,8 @@ class Face:
     top_mm: float
     surface: Surface
     key: str
+    surface_left: Surface | None = None
+    one_sided: bool = False
 
 
 @dataclass(frozen=True)
@@ -228,13 +274,23 @@ class World:
     source: str = field(default="", compare=False)  # the file it came from, for messages
     surfaces: dict[str, Surface] = field(default_factory=dict, compare=False)  # named in the file, for variants
     labelled_places: tuple[str, ...] = ()  # the places of the clustering experiment (section 5.3)
+    floors: tuple[FloorPatch, ...] = ()  # rooms' floors over ``floor``, in order
+    rugs: tuple[FloorPatch, ...] = ()  # lie on the floors; "another day" may change them
+    start: str = ""  # the place a robot starts at when none is asked for ("": see start_place)
+
+    @property
+    def start_place(self) -> str | None:
+        """Where a robot starts in this world by default: its ``start`` place, else
+        its first scenario's first start, else its first place (None: no places)."""
+        if self.start:
+            return self.start
+        if self.scenarios:
+            return self.scenarios[0].starts[0]
+        return next(iter(self.places), None)
 
     def faces(self, t_s: float = 0.0) -> list[Face]:
         """Every vertical quad at time ``t_s``: walls, obstacle sides, people."""
-        faces = [
-            Face(w.start, w.end, w.base_mm, w.top_mm, w.surface, w.name or f"wall{i}")
-            for i, w in enumerate(self.walls)
-        ]
+        faces = [f for i, w in enumerate(self.walls) for f in w.faces(w.name or f"wall{i}")]
         for o in self.obstacles:
             faces.extend(_prism_faces(o.polygon, o.height_mm, o.surface, o.name))
         for p in self.people:
@@ -443,17 +499,19 @@ class _Doc:
         return [d.text() for d in self.items()]
 
 
-TEXTURES = ("brick", "wood", "shelves", "poster", "door", "window", "plain", "fabric", "metal", "tiles")
+TEXTURES = tuple(KINDS)  # every texture the renderer draws
 LIGHT_KINDS = ("ambient", "directional", "point")
 
 _WORLD_KEYS = ("name", "seed", "arena", "ceiling_height_mm", "floor", "ceiling", "camera", "surfaces",
-               "walls", "obstacles", "people", "lights", "places", "labelled_places", "scenarios")
+               "walls", "obstacles", "people", "lights", "places", "labelled_places", "scenarios",
+               "floors", "rugs", "start")
 # A variant names its base world and says what differs "another day":
 #   move: {obstacle: {to: [x, y] | by: [dx, dy], rotate_deg: d}}   remove: [obstacle, ...]
 #   add_obstacles: [...]   people / lights / camera / seed: replace the base's
 #   changes_from: [variant, ...]  apply those variants' changes first (not their base)
+#   rugs: replace the base's rugs
 _VARIANT_KEYS = ("base", "name", "changes_from", "surfaces", "move", "remove", "add_obstacles",
-                 "people", "lights", "camera", "seed", "places", "scenarios")
+                 "people", "lights", "camera", "seed", "places", "scenarios", "rugs", "start")
 
 
 def _load(path: Path, chain: tuple[Path, ...]) -> World:
@@ -538,6 +596,12 @@ def _build_world(fields: dict[str, _Doc], default_name: str, label: str) -> Worl
         world = replace(world, scenarios=_scenarios(fields["scenarios"], world.places))
     if "labelled_places" in fields:
         world = replace(world, labelled_places=_place_names(fields["labelled_places"], world.places))
+    if "floors" in fields:
+        world = replace(world, floors=_floor_patches(fields["floors"], surfaces))
+    if "rugs" in fields:
+        world = replace(world, rugs=_floor_patches(fields["rugs"], surfaces))
+    if "start" in fields:
+        world = replace(world, start=_start(fields["start"], world.places))
     return world
 
 
@@ -557,7 +621,8 @@ def _unique(names: list[str], d: _Doc | None, what: str) -> None:
 
 
 def _wall(d: _Doc, surfaces: dict[str, Surface]) -> Wall:
-    f = d.mapping(required=("start", "end", "height_mm", "surface"), optional=("base_mm", "name"))
+    f = d.mapping(required=("start", "end", "height_mm", "surface"),
+                  optional=("base_mm", "name", "thickness_mm", "left", "right"))
     start, end = f["start"].point(), f["end"].point()
     if start == end:
         raise f["end"].fail("an end point different from start")
@@ -568,7 +633,35 @@ def _wall(d: _Doc, surfaces: dict[str, Surface]) -> Wall:
         surface=_surface(f["surface"], surfaces),
         base_mm=f["base_mm"].number(minimum=0) if "base_mm" in f else 0.0,
         name=f["name"].text() if "name" in f else "",
+        thickness_mm=f["thickness_mm"].number(minimum=0) if "thickness_mm" in f else 0.0,
+        left=_surface(f["left"], surfaces) if "left" in f else None,
+        right=_surface(f["right"], surfaces) if "right" in f else None,
     )
+
+
+def _floor_patches(d: _Doc, surfaces: dict[str, Surface]) -> tuple[FloorPatch, ...]:
+    """Floors and rugs: ``{name, surface, box: {center, size[, rotation_deg]}}`` or
+    ``{name, surface, polygon: [[x, y], ...]}`` (any simple polygon)."""
+    patches = []
+    for item in d.items():
+        f = item.mapping(required=("name", "surface"), optional=("polygon", "box"))
+        if ("polygon" in f) == ("box" in f):
+            raise SimError(f"{item.label}:{item.line}: {item.path}: give exactly one of 'polygon' or 'box'")
+        if "box" in f:
+            polygon = _box_polygon(f["box"])
+        else:
+            polygon = tuple(p.point() for p in f["polygon"].items(min_len=3))
+            if len(set(polygon)) < 3:
+                raise f["polygon"].fail("a polygon of at least 3 different corners")
+        patches.append(FloorPatch(f["name"].text(), polygon, _surface(f["surface"], surfaces)))
+    _unique([p.name for p in patches], d, "floor patch")
+    return tuple(patches)
+
+
+def _start(d: _Doc, places: dict[str, Place]) -> str:
+    if d.text() not in places:
+        raise d.fail("a place named under 'places' (" + ", ".join(places) + ")")
+    return d.text()
 
 
 def _box_polygon(d: _Doc) -> tuple[tuple[float, float], ...]:
@@ -717,5 +810,9 @@ def _apply_changes(world: World, f: dict[str, _Doc], chain: tuple[Path, ...]) ->
     world = replace(world, **changes)
     if "scenarios" in f:
         world = replace(world, scenarios=_scenarios(f["scenarios"], world.places))
+    if "rugs" in f:
+        world = replace(world, rugs=_floor_patches(f["rugs"], surfaces))
+    if "start" in f:
+        world = replace(world, start=_start(f["start"], world.places))
     return world
 

@@ -173,7 +173,7 @@ def test_level_camera_sees_the_same_scene_without_the_tilt(world):
 def test_people_walk_and_the_empty_room_stands_still(world, clean):
     assert clean.render((2000.0, 1000.0, 90.0), t_s=0.0).tobytes() == clean.render((2000.0, 1000.0, 90.0), t_s=9.0).tobytes()
     people = Renderer(load_world("default-people"), noise=None)
-    pose = (2000.0, 1000.0, 90.0)
+    pose = (3500.0, 1500.0, 180.0)  # looking along the inside walker's stroll
     assert _diff(people.render(pose, t_s=0.0), people.render(pose, t_s=2.0)).mean() > 1.0
 
 

@@ -74,11 +74,12 @@ def test_faces_cover_walls_obstacle_sides_and_people():
 def test_people_walk_their_closed_path_at_their_speed():
     world = load_world("default-people")
     person = next(p for p in world.people if p.name == "inside-walker")
-    # the path's perimeter is 2 * (2500 + 500) = 6000 mm, walked at 400 mm/s
-    assert person.position_at(0.0) == pytest.approx((750, 2250))
-    assert person.position_at(2.5) == pytest.approx((1750, 2250))
-    assert person.position_at(15.0) == pytest.approx(person.position_at(0.0))
-    assert person.position_at(2750 / 400) == pytest.approx((3250, 2250 + 250))
+    # there and back: 2 * 1300 mm walked at 400 mm/s
+    assert person.position_at(0.0) == pytest.approx((750, 1250))
+    assert person.position_at(2.5) == pytest.approx((1750, 1250))
+    assert person.position_at(1300 / 400) == pytest.approx((2050, 1250))
+    assert person.position_at(1700 / 400) == pytest.approx((1650, 1250))
+    assert person.position_at(2600 / 400) == pytest.approx(person.position_at(0.0))
     assert person.position_at(1.0) != person.position_at(2.0)
 
 

@@ -5,9 +5,10 @@ surfaces:
   coat_red:   {texture: fabric, color_bgr: [40, 40, 170], seed: 101, scale_mm: 120}
   coat_green: {texture: fabric, color_bgr: [60, 130, 60], seed: 102, scale_mm: 120}
 people:
-  # a visitor strolling through the arena between the grid rows
+  # a visitor strolling through the arena and back, between the places' rows (clear
+  # of every scenario pose and labelled place, and of the boxes on every day)
   - name: inside-walker
-    path: [[750, 2250], [3250, 2250], [3250, 2750], [750, 2750]]
+    path: [[750, 1250], [2050, 1250]]
     speed_mm_s: 400
     radius_mm: 220
     height_mm: 1750
@@ -26,7 +27,7 @@ people:
     height_mm: 1700
     surface: coat_green
   - name: door-walker
-    path: [[6400, 4650], [4800, 5300], [-1050, 5300], [-1050, -1500]]
+    path: [[6400, 4650], [4800, 5300], [-1050, 5300], [-1050, -1500], [-1050, 5300], [4800, 5300]]  # and back
     speed_mm_s: 800
     radius_mm: 220
     height_mm: 1850

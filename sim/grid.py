@@ -1,0 +1,152 @@
+"""How far a goal is in actions: a breadth-first search over the free grid.
+
+The thesis robot moves 500 mm straight ahead or turns 90 degrees on the spot, so
+from a start pose it can only stand on the grid of poses ``start + step * (i, j)``
+(in the start's own axes) facing one of four headings. A navigation scenario is
+only a test of finding the way if its goal is many of those actions away; the
+benchmark's "shortest path" column is the same number.
+
+A move or turn is allowed when the robot's footprint (the simulator's, so the
+search and the simulator agree on what collides) is free at every sampled pose
+along it: every ``MOVE_SAMPLE_MM`` of a move, every ``TURN_SAMPLE_DEG`` of a turn.
+People are left out: they walk away. Units: mm, degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import replace
+from typing import Sequence
+
+from sim.errors import SimError
+from sim.motion import NO_NOISE, PIONEER_2DX, Footprint, SimBody
+from sim.world import World
+
+MOVE_SAMPLE_MM = 50.0  # poses tested along a move [mm]
+TURN_SAMPLE_DEG = 10.0  # poses tested along a turn [deg]
+MAX_CELLS = 200_000  # the search gives up beyond this many grid poses
+_STEPS = ((1, 0), (0, 1), (-1, 0), (0, -1))  # one move along heading k = 0..3, in the start's axes
+
+
+def shortest_actions(world: World, start_pose: Sequence[float], goal_pose: Sequence[float], step_mm: float = 500.0,
+                     tolerance_mm: float = 500.0, tolerance_deg: float = 45.0,
+                     footprint: Footprint = PIONEER_2DX) -> int | None:
+    """The fewest moves of ``step_mm`` and 90 degree turns that take the robot from
+    ``start_pose`` to within ``tolerance_mm`` and ``tolerance_deg`` of ``goal_pose``
+    (x_mm, y_mm, theta_deg) without touching a wall or obstacle; None if no
+    sequence does. The start must be free (SimError otherwise)."""
+    if step_mm <= 0:
+        raise SimError(f"step_mm must be > 0, got {step_mm}")
+    grid = FreeGrid(world, start_pose, step_mm, footprint)
+    gx, gy, gtheta = (float(v) for v in goal_pose)
+
+    def at_goal(state: tuple[int, int, int]) -> bool:
+        x, y, theta = grid.pose(state)
+        heading_error = abs((theta - gtheta + 180.0) % 360.0 - 180.0)
+        return math.hypot(x - gx, y - gy) <= tolerance_mm + 1e-6 and heading_error <= tolerance_deg + 1e-6
+
+    start = (0, 0, 0)
+    if at_goal(start):
+        return 0
+    distance = {start: 0}
+    queue = deque([start])
+    while queue:
+        state = queue.popleft()
+        for follower in grid.followers(state):
+            if follower in distance:
+                continue
+            distance[follower] = distance[state] + 1
+            if at_goal(follower):
+                return distance[follower]
+            if len(distance) > MAX_CELLS:
+                raise SimError(f"world {world.name!r}: more than {MAX_CELLS} grid poses searched; "
+                               f"is the world closed by walls?")
+            queue.append(follower)
+    return None
+
+
+class FreeGrid:
+    """The grid poses reachable by the thesis's actions from one start pose, with
+    which moves and turns are free (each tested once)."""
+
+    def __init__(self, world: World, start_pose: Sequence[float], step_mm: float = 500.0,
+                 footprint: Footprint = PIONEER_2DX) -> None:
+        x, y, theta = (float(v) for v in start_pose)
+        self.origin = (x, y, theta)
+        self.step_mm = float(step_mm)
+        self.world = world
+        static = replace(world, people=())
+        try:
+            self._body = SimBody(static, start=self.origin, noise=NO_NOISE, footprint=footprint)
+        except SimError:
+            raise SimError(f"world {world.name!r}: the pose {self.origin} collides; "
+                           f"move it (or the obstacle) to a free grid point") from None
+        self._free: dict[tuple[int, int, int], bool] = {}  # (i, j, heading): the move ahead is free
+        self._turn_free: dict[tuple[int, int, int], bool] = {}  # (i, j, heading): turning left from it is free
+
+    def pose(self, state: tuple[int, int, int]) -> tuple[float, float, float]:
+        i, j, k = state
+        x0, y0, theta0 = self.origin
+        c, s = math.cos(math.radians(theta0)), math.sin(math.radians(theta0))
+        d = self.step_mm
+        return (x0 + d * (i * c - j * s), y0 + d * (i * s + j * c), theta0 + 90.0 * (k % 4))
+
+    def followers(self, state: tuple[int, int, int]) -> list[tuple[int, int, int]]:
+        """The grid poses one action (move, turn left, turn right) from ``state``."""
+        i, j, k = state
+        out = []
+        if self._move_free(state):
+            di, dj = _STEPS[k % 4]
+            out.append((i + di, j + dj, k))
+        if self._turn_left_free((i, j, k)):
+            out.append((i, j, (k + 1) % 4))
+        if self._turn_left_free((i, j, (k - 1) % 4)):
+            out.append((i, j, (k - 1) % 4))
+        return out
+
+    def _move_free(self, state: tuple[int, int, int]) -> bool:
+        if state not in self._free:
+            x, y, theta = self.pose(state)
+            c, s = math.cos(math.radians(theta)), math.sin(math.radians(theta))
+            samples = max(1, math.ceil(self.step_mm / MOVE_SAMPLE_MM))
+            self._free[state] = not any(
+                self._body.collides((x + c * self.step_mm * f, y + s * self.step_mm * f, theta), t_s=0.0)
+                for f in (n / samples for n in range(1, samples + 1)))
+        return self._free[state]
+
+    def _turn_left_free(self, state: tuple[int, int, int]) -> bool:
+        if state not in self._turn_free:
+            x, y, theta = self.pose(state)
+            samples = max(1, math.ceil(90.0 / TURN_SAMPLE_DEG))
+            self._turn_free[state] = not any(
+                self._body.collides((x, y, theta + 90.0 * n / samples), t_s=0.0) for n in range(samples + 1))
+        return self._turn_free[state]
+
+
+def pose_conflict(world: World, pose: Sequence[float], footprint: Footprint = PIONEER_2DX) -> str | None:
+    """What the robot standing at ``pose`` would touch at some time: None if it is
+    free of the walls, obstacles and every person's whole walk; else a few words
+    saying what (for one-line messages)."""
+    import numpy as np
+
+    from sim.geometry import convex_polygons_overlap
+
+    try:
+        body = SimBody(replace(world, people=()), start=pose, noise=NO_NOISE, footprint=footprint)
+    except SimError:
+        return "a wall or obstacle"
+    polygon = footprint.polygon(pose)
+    for person in world.people:
+        points = list(person.path) + [person.path[0]]
+        length = sum(math.dist(a, b) for a, b in zip(points, points[1:]))
+        if person.speed_mm_s <= 0 or length <= 0:
+            times = [0.0]
+        else:
+            times = np.arange(0.0, length / person.speed_mm_s, 20.0 / person.speed_mm_s)  # every 20 mm walked
+        for t_s in times:
+            if convex_polygons_overlap(polygon, np.asarray(person.polygon_at(float(t_s)))):
+                x, y = person.position_at(float(t_s))
+                return f"person {person.name!r} walking by ({x:.0f}, {y:.0f}) at t={float(t_s):.1f} s"
+    del body
+    return None
