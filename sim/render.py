@@ -275,7 +275,8 @@ class Renderer:
         p0 = np.array([f.p0 for f in static], float).reshape(n, 2)
         self._static_faces = _Faces(p0, np.array([f.p1 for f in static], float).reshape(n, 2) - p0,
                                     np.array([f.bottom_mm for f in static], float),
-                                    np.array([f.top_mm for f in static], float), entry)
+                                    np.array([f.top_mm for f in static], float), entry,
+                                    np.array([f.one_sided for f in static], bool))
         self._tops = [t for t in world.tops() if t.height_mm < self.mount_height_mm - 1.0]
         top_entries, top_bounds = [], []
         for top in self._tops:
@@ -472,7 +473,8 @@ class Renderer:
             poly = np.array(person.polygon_at(t_s), float)
             n = len(poly)
             entry = np.repeat(self._person_entries[person.name][:, None], 2, axis=1)
-            parts.append(_Faces(poly, np.roll(poly, -1, axis=0) - poly, np.zeros(n), np.full(n, person.height_mm), entry))
+            parts.append(_Faces(poly, np.roll(poly, -1, axis=0) - poly, np.zeros(n), np.full(n, person.height_mm), entry,
+                                np.ones(n, bool)))
         return _Faces.joined(parts)
 
     def _visible_spans(self, cam: tuple[float, float], c: float, s: float, t_s: float) -> "_Spans":
@@ -670,6 +672,7 @@ class _Faces:
     bottom: np.ndarray
     top: np.ndarray
     entry: np.ndarray
+    one_sided: np.ndarray  # seen only from the right (a side of a solid): culled when the camera is on its left
 
     @property
     def length(self) -> np.ndarray:
@@ -677,10 +680,12 @@ class _Faces:
 
     @staticmethod
     def joined(parts: list["_Faces"]) -> "_Faces":
-        return _Faces(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("p0", "edge", "bottom", "top", "entry")))
+        return _Faces(*(np.concatenate([getattr(p, name) for p in parts])
+                        for name in ("p0", "edge", "bottom", "top", "entry", "one_sided")))
 
     def in_view(self, cam, c: float, s: float, left_offset: float, right_offset: float) -> "_Faces":
-        """The faces not entirely behind the camera or beside the field of view."""
+        """The faces not entirely behind the camera or beside the field of view,
+        and not the back of a solid."""
         rel0 = self.p0 - np.asarray(cam)
         rel1 = rel0 + self.edge
         fwd0, fwd1 = rel0 @ (c, s), rel1 @ (c, s)
@@ -688,8 +693,10 @@ class _Faces:
         behind = (fwd0 < NEAR_MM) & (fwd1 < NEAR_MM)
         beyond_left = (lat0 > fwd0 * left_offset) & (lat1 > fwd1 * left_offset)
         beyond_right = (lat0 < fwd0 * right_offset) & (lat1 < fwd1 * right_offset)
-        keep = ~(behind | beyond_left | beyond_right)
-        return _Faces(self.p0[keep], self.edge[keep], self.bottom[keep], self.top[keep], self.entry[keep])
+        back = self.one_sided & (rel0[:, 0] * self.edge[:, 1] - rel0[:, 1] * self.edge[:, 0] >= 0.0)
+        keep = ~(behind | beyond_left | beyond_right | back)
+        return _Faces(self.p0[keep], self.edge[keep], self.bottom[keep], self.top[keep], self.entry[keep],
+                      self.one_sided[keep])
 
 
 @dataclass(frozen=True)

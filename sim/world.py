@@ -324,7 +324,9 @@ class World:
 
 def _prism_faces(polygon, height_mm: float, surface: Surface, name: str) -> list[Face]:
     n = len(polygon)
-    return [Face(polygon[i], polygon[(i + 1) % n], 0.0, height_mm, surface, f"{name}:side{i}") for i in range(n)]
+    # the polygon is counter-clockwise, so each side's outside is on its right
+    return [Face(polygon[i], polygon[(i + 1) % n], 0.0, height_mm, surface, f"{name}:side{i}", one_sided=True)
+            for i in range(n)]
 
 
 # ----------------------------------------------------------------------------------
