@@ -6,10 +6,9 @@ from a start pose it can only stand on the grid of poses ``start + step * (i, j)
 only a test of finding the way if its goal is many of those actions away; the
 benchmark's "shortest path" column is the same number.
 
-A move or turn is allowed when the robot's footprint (the simulator's, so the
-search and the simulator agree on what collides) is free at every sampled pose
-along it: every ``MOVE_SAMPLE_MM`` of a move, every ``TURN_SAMPLE_DEG`` of a turn.
-People are left out: they walk away. Units: mm, degrees.
+A move or turn is allowed when the robot's footprint (the simulator's, tested as
+the simulator tests it, so the two agree on what collides) stays free all along
+it. People are left out: they walk away. Units: mm, degrees.
 """
 
 from __future__ import annotations
@@ -19,11 +18,13 @@ from collections import deque
 from dataclasses import replace
 from typing import Sequence
 
+import numpy as np
+
 from sim.errors import SimError
-from sim.motion import NO_NOISE, PIONEER_2DX, Footprint, SimBody
+from sim.geometry import convex_polygons_overlap, points_in_convex_polygon, polygon_overlaps_segments, segment_distances
+from sim.motion import NO_NOISE, PIONEER_2DX, Footprint, SimBody, faces_below
 from sim.world import World
 
-MOVE_SAMPLE_MM = 50.0  # poses tested along a move [mm]
 TURN_SAMPLE_DEG = 10.0  # poses tested along a turn [deg]
 MAX_CELLS = 200_000  # the search gives up beyond this many grid poses
 _STEPS = ((1, 0), (0, 1), (-1, 0), (0, -1))  # one move along heading k = 0..3, in the start's axes
@@ -68,7 +69,13 @@ def shortest_actions(world: World, start_pose: Sequence[float], goal_pose: Seque
 
 class FreeGrid:
     """The grid poses reachable by the thesis's actions from one start pose, with
-    which moves and turns are free (each tested once)."""
+    which moves and turns are free (each tested once).
+
+    The tests are the simulator's (``SimBody``): the footprint polygon against the
+    faces that reach below its top, and its centre inside an obstacle. A straight
+    move sweeps exactly the footprint stretched forward by the step, so a move is one
+    test; a turn is sampled every ``TURN_SAMPLE_DEG`` unless nothing lies within
+    the body's reach at all."""
 
     def __init__(self, world: World, start_pose: Sequence[float], step_mm: float = 500.0,
                  footprint: Footprint = PIONEER_2DX) -> None:
@@ -76,14 +83,19 @@ class FreeGrid:
         self.origin = (x, y, theta)
         self.step_mm = float(step_mm)
         self.world = world
-        static = replace(world, people=())
-        try:
-            self._body = SimBody(static, start=self.origin, noise=NO_NOISE, footprint=footprint)
-        except SimError:
+        self.footprint = footprint
+        self._sweep = replace(footprint, front_mm=footprint.front_mm + self.step_mm)
+        self._reach_mm = footprint.reach_mm * 1.01
+        self._blocking = faces_below(replace(world, people=()).faces(), footprint.height_mm)
+        self._solids = [np.asarray(o.polygon, float) for o in world.obstacles if o.height_mm > 0]
+        self._solid_centres = np.array([p.mean(axis=0) for p in self._solids]).reshape(-1, 2)
+        self._solid_radii = np.array([np.linalg.norm(p - p.mean(axis=0), axis=1).max() for p in self._solids])
+        if self._hits(footprint.polygon(self.origin)):
             raise SimError(f"world {world.name!r}: the pose {self.origin} collides; "
-                           f"move it (or the obstacle) to a free grid point") from None
+                           f"move it (or the obstacle) to a free grid point")
         self._free: dict[tuple[int, int, int], bool] = {}  # (i, j, heading): the move ahead is free
         self._turn_free: dict[tuple[int, int, int], bool] = {}  # (i, j, heading): turning left from it is free
+        self._spin_free: dict[tuple[int, int], bool] = {}  # (i, j): nothing within the body's reach
 
     def pose(self, state: tuple[int, int, int]) -> tuple[float, float, float]:
         i, j, k = state
@@ -105,33 +117,46 @@ class FreeGrid:
             out.append((i, j, (k - 1) % 4))
         return out
 
+    def _hits(self, polygon: np.ndarray) -> bool:
+        centre = polygon.mean(axis=0)
+        radius = float(np.linalg.norm(polygon - centre, axis=1).max())
+        near = segment_distances(centre, self._blocking) <= radius * 1.01
+        if near.any() and polygon_overlaps_segments(polygon, self._blocking[near]):
+            return True
+        return self._in_solid(centre)
+
+    def _in_solid(self, point: np.ndarray) -> bool:
+        near = np.flatnonzero(np.linalg.norm(self._solid_centres - point, axis=1) <= self._solid_radii + 1e-6)
+        return any(points_in_convex_polygon(point[None, :], self._solids[i])[0] for i in near)
+
     def _move_free(self, state: tuple[int, int, int]) -> bool:
         if state not in self._free:
-            x, y, theta = self.pose(state)
-            c, s = math.cos(math.radians(theta)), math.sin(math.radians(theta))
-            samples = max(1, math.ceil(self.step_mm / MOVE_SAMPLE_MM))
-            self._free[state] = not any(
-                self._body.collides((x + c * self.step_mm * f, y + s * self.step_mm * f, theta), t_s=0.0)
-                for f in (n / samples for n in range(1, samples + 1)))
+            self._free[state] = not self._hits(self._sweep.polygon(self.pose(state)))
         return self._free[state]
 
     def _turn_left_free(self, state: tuple[int, int, int]) -> bool:
         if state not in self._turn_free:
             x, y, theta = self.pose(state)
-            samples = max(1, math.ceil(90.0 / TURN_SAMPLE_DEG))
-            self._turn_free[state] = not any(
-                self._body.collides((x, y, theta + 90.0 * n / samples), t_s=0.0) for n in range(samples + 1))
+            if self._spins_freely(state[:2], (x, y)):
+                self._turn_free[state] = True
+            else:
+                samples = max(1, math.ceil(90.0 / TURN_SAMPLE_DEG))
+                self._turn_free[state] = not any(self._hits(self.footprint.polygon((x, y, theta + 90.0 * n / samples)))
+                                                 for n in range(samples + 1))
         return self._turn_free[state]
+
+    def _spins_freely(self, cell: tuple[int, int], xy: tuple[float, float]) -> bool:
+        """Nothing within the body's reach of its centre: every heading is free."""
+        if cell not in self._spin_free:
+            clear = segment_distances(xy, self._blocking).min(initial=math.inf) > self._reach_mm
+            self._spin_free[cell] = bool(clear and not self._in_solid(np.asarray(xy, float)))
+        return self._spin_free[cell]
 
 
 def pose_conflict(world: World, pose: Sequence[float], footprint: Footprint = PIONEER_2DX) -> str | None:
     """What the robot standing at ``pose`` would touch at some time: None if it is
     free of the walls, obstacles and every person's whole walk; else a few words
     saying what (for one-line messages)."""
-    import numpy as np
-
-    from sim.geometry import convex_polygons_overlap
-
     try:
         body = SimBody(replace(world, people=()), start=pose, noise=NO_NOISE, footprint=footprint)
     except SimError:

@@ -261,8 +261,9 @@ class Renderer:
 
         # texel size: fine where the robot comes close, coarser far away, within budget
         wanted = [FACE_TEXEL_MM + _distance_to_rect(f.p0, f.p1, world.arena) * TEXEL_GROWTH_PER_MM for f in static]
-        area = sum(math.dist(f.p0, f.p1) * (f.top_mm - f.bottom_mm) / (m * m) * (1 if f.one_sided else 2)
-                   for f, m in zip(static, wanted))
+        seen = [self._seen_sides(f) for f in static]
+        area = sum(math.dist(f.p0, f.p1) * (f.top_mm - f.bottom_mm) / (m * m) * sum(sides)
+                   for f, m, sides in zip(static, wanted, seen))
         bw, bh = self._plane_bounds[2] - self._plane_bounds[0], self._plane_bounds[3] - self._plane_bounds[1]
         area += bw * bh * (FLOOR_TEXEL_MM**-2 + CEILING_TEXEL_MM**-2)
         stretch = max(1.0, math.sqrt(area / ATLAS_BUDGET_TEXELS))
@@ -270,8 +271,8 @@ class Renderer:
         atlas = TextureAtlas()
         n = len(static)
         entry = np.zeros((n, 2), np.int64)  # [face, 0]: seen from its right side, [face, 1]: from its left
-        for i, (face, mm) in enumerate(zip(static, wanted)):
-            entry[i] = self._bake_face_sides(atlas, face, mm * stretch)
+        for i, (face, mm, sides) in enumerate(zip(static, wanted, seen)):
+            entry[i] = self._bake_face_sides(atlas, face, mm * stretch, sides)
         p0 = np.array([f.p0 for f in static], float).reshape(n, 2)
         self._static_faces = _Faces(p0, np.array([f.p1 for f in static], float).reshape(n, 2) - p0,
                                     np.array([f.bottom_mm for f in static], float),
@@ -297,11 +298,25 @@ class Renderer:
                                                          up=False))
         self._atlas, self._table = atlas.build()
 
-    def _bake_face_sides(self, atlas: TextureAtlas, face, mm_per_texel: float) -> tuple[int, int]:
+    def _seen_sides(self, face) -> tuple[bool, bool]:
+        """Whether the camera can ever see the face from its right, from its left:
+        not from outside the scene, from inside an obstacle, or a solid's inside."""
+        p0, p1 = np.array(face.p0, float), np.array(face.p1, float)
+        edge = (p1 - p0) / max(math.dist(face.p0, face.p1), 1e-9)
+        right, mid = np.array([edge[1], -edge[0]]), (p0 + p1) / 2
+        sides = []
+        for side in (right, -right):
+            probe = mid + 30.0 * side
+            inside = (self._inside[0] <= probe[0] <= self._inside[2] and self._inside[1] <= probe[1] <= self._inside[3])
+            in_obstacle = any(_point_in_convex(tuple(probe), o.polygon) for o in self.world.obstacles if o.height_mm > 0)
+            sides.append(inside and not in_obstacle and not (face.one_sided and sides))
+        return sides[0], sides[1]
+
+    def _bake_face_sides(self, atlas: TextureAtlas, face, mm_per_texel: float, seen: tuple[bool, bool]) -> tuple[int, int]:
         length = math.dist(face.p0, face.p1)
         height = face.top_mm - face.bottom_mm
-        w_px = max(2, int(round(length / mm_per_texel)))
-        h_px = max(2, int(round(height / mm_per_texel)))
+        w_px = max(2, int(round(length / mm_per_texel))) if any(seen) else 2
+        h_px = max(2, int(round(height / mm_per_texel))) if any(seen) else 2
         right_surface, left_surface = face.surface, face.surface_left or face.surface
         base = _tiled(right_surface, length, face.bottom_mm, face.top_mm, w_px, h_px)
         base_left = base if left_surface == right_surface else _tiled(left_surface, length, face.bottom_mm,
@@ -309,18 +324,14 @@ class Renderer:
         p0, p1 = np.array(face.p0, float), np.array(face.p1, float)
         edge = (p1 - p0) / max(length, 1e-9)
         right = np.array([edge[1], -edge[0]])
-        mid = (p0 + p1) / 2
         us, nu = _grid_centres(length, w_px)
         zs, nz = _grid_centres(height, h_px)
         grid_xy = p0[None, None, :] + us[None, :, None] * edge[None, None, :]
         points = np.concatenate([np.broadcast_to(grid_xy, (nz, nu, 2)),
                                  (face.top_mm - zs)[:, None, None] * np.ones((nz, nu, 1))], axis=2).reshape(-1, 3)
         ids = []
-        for side, image in ((right, base), (-right, base_left)):
-            probe = mid + 30.0 * side
-            faces_inside = (self._inside[0] <= probe[0] <= self._inside[2] and self._inside[1] <= probe[1] <= self._inside[3])
-            in_obstacle = any(_point_in_convex(tuple(probe), o.polygon) for o in self.world.obstacles if o.height_mm > 0)
-            if not faces_inside or in_obstacle or (face.one_sided and ids):
+        for side, image, visible in ((right, base, seen[0]), (-right, base_left, seen[1])):
+            if not visible:
                 ids.append(None)
                 continue
             normals = np.broadcast_to(np.array([side[0], side[1], 0.0]), points.shape)
