@@ -13,6 +13,7 @@ import click
 import numpy as np
 
 from brain.config import BrainConfig, load_config
+from brain.worlds import with_world
 
 
 def _progress(label: str, length: int):
@@ -99,9 +100,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         click.echo(f"pose map: {map_report['line']} in {timings['pose_map_s']:.1f} s", err=True)
         w2m = world_to_map(pose_model, truth)
 
-    navigation_config = config
-    if test_world:
-        navigation_config = config.with_overrides(sim={"world": test_world})
+    navigation_config = with_world(config, test_world)
     results = []
     began = time.perf_counter()
     with RobotSession(navigation_config) as session:
@@ -180,7 +179,7 @@ def common(f):
 def demo(config_path, out, steps, runs, seed):
     """Train, process and navigate the thesis's three scenarios on the simulator."""
     config = load_config(config_path)
-    config = config.with_overrides(sim={"seed": seed}, navigation={"max_time_s": 500.0, "max_actions": 200})
+    config = with_world(config.with_overrides(sim={"seed": seed}, navigation={"max_time_s": 500.0, "max_actions": 200}))
     run_experiment(config, Path(out), steps, runs, ["pose-map", "value-iteration", "random", "oracle"], None,
                    config.processing.clusters, config.processing.method, config.processing.pca, seed)
 
@@ -198,8 +197,10 @@ def benchmark():
 @click.option("--epsilon", type=click.FloatRange(0, 1), default=0.1, show_default=True)
 @click.option("--planner", "planners", multiple=True, default=["pose-map", "value-iteration", "random", "oracle"], show_default=True,
               type=click.Choice(["pose-map", "oracle", "value-iteration", "prioritized-sweeping", "policy-iteration", "random"]))
-@click.option("--world", default=None, help="Training world (default: the config's).")
-@click.option("--test-world", default=None, help="World variant for navigation: 'another day', e.g. default-changed.")
+@click.option("--world", default=None, metavar="NAME|FILE",
+              help="Training world: a shipped name (brain sim worlds) or a world YAML file (default: the config's).")
+@click.option("--test-world", default=None, metavar="NAME|FILE",
+              help="World for navigation, a name or a file: 'another day', e.g. default-changed (default: the training world).")
 @click.option("--dataset", type=click.Path(file_okay=False, exists=True), default=None,
               help="Reuse a recorded dataset instead of training (--steps is then ignored).")
 @click.option("--action-selection", type=click.Choice(["belief", "most-probable"]), default="belief",
@@ -216,9 +217,9 @@ def navigation(config_path, out, steps, runs, seed, method, clusters, pca, epsil
                dataset, action_selection, repeat_unchanged, goal_tolerance, json_path, pose_option_values):
     """The navigation experiment with every knob exposed; results also as JSON."""
     config = load_config(config_path)
-    sim = {"seed": seed, **({"world": world} if world else {})}
-    config = config.with_overrides(sim=sim, navigation={"epsilon": epsilon, "action_selection": action_selection,
-                                                        "repeat_unchanged": repeat_unchanged},
+    config = with_world(config.with_overrides(sim={"seed": seed}), world)
+    config = config.with_overrides(navigation={"epsilon": epsilon, "action_selection": action_selection,
+                                               "repeat_unchanged": repeat_unchanged},
                                    processing={"method": method, "clusters": clusters, "pca": pca})
     summary = run_experiment(config, Path(out), steps, runs, list(planners), test_world, clusters, method, pca, seed,
                              Path(dataset) if dataset else None, goal_tolerance, _pose_options(pose_option_values))

@@ -13,6 +13,7 @@ from pathlib import Path
 import click
 
 from brain.config import BrainConfig, load_config
+from brain.worlds import with_world
 from memory.clock import RealClock
 
 config_option = click.option("--config", "config_path", type=click.Path(dir_okay=False), default=None,
@@ -68,7 +69,7 @@ def run(config_path, log_level):
     from brain.daemon import BrainDaemon
 
     logging.basicConfig(level=log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    raise SystemExit(BrainDaemon(load_config(config_path)).run())
+    raise SystemExit(BrainDaemon(with_world(load_config(config_path))).run())
 
 
 @click.command()
@@ -83,7 +84,7 @@ def status(config_path, socket_path, standalone, as_json):
         from brain.session import RobotSession
 
         _refuse_if_a_daemon_drives(config, socket_path)
-        with RobotSession(config) as session:
+        with RobotSession(with_world(config)) as session:
             result = session.status()
     else:
         result = _ask_daemon(config, socket_path, {"command": "status"})
@@ -114,9 +115,15 @@ def _run_standalone(session, label: str, length: int | None, progress_of) -> Non
 @click.option("--steps", type=click.IntRange(min=1), default=100, show_default=True, help="Actions to record (auto).")
 @click.option("--dataset", type=click.Path(file_okay=False), default=None,
               help="Dataset folder to append to (default: the config's training.dataset).")
-def train(config_path, socket_path, standalone, auto, steps, dataset):
+@click.option("--world", default=None, metavar="NAME|FILE",
+              help="Standalone, simulator: a shipped world (brain sim worlds) or a world YAML file (default: the config's).")
+def train(config_path, socket_path, standalone, auto, steps, dataset, world):
     """Record a training dataset: a picture before every action."""
     config = load_config(config_path)
+    if world and not standalone:
+        raise click.UsageError("--world needs --standalone; a running daemon drives in the world of its config")
+    if standalone:
+        config = with_world(config, world)
     if not standalone:
         request = {"command": "train", "mode": "auto" if auto else "manual", "steps": steps}
         if dataset:
@@ -166,6 +173,7 @@ def navigate(config_path, socket_path, standalone, goal, goal_now, model, planne
     from brain.session import RobotSession
 
     _refuse_if_a_daemon_drives(config, socket_path)
+    config = with_world(config)
     navigator = open_navigator(config, model, planner)
     folder = model_folder_of(config, model)
     notice = None
@@ -252,7 +260,7 @@ def teleop(config_path, socket_path, standalone, record, dataset):
     config = load_config(config_path)
     if standalone:
         _refuse_if_a_daemon_drives(config, socket_path)
-        _standalone_teleop(config, record, dataset)
+        _standalone_teleop(with_world(config), record, dataset)
         return
     from brain.control import ControlClient
     from brain.teleop_console import DaemonTeleopLink, main_console
