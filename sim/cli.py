@@ -3,6 +3,7 @@
     brain sim worlds
     brain sim render [--world NAME] --pose X,Y,THETA -o view.png [--time S] [--seed N]
     brain sim map [--world NAME] [--pose X,Y,THETA] -o map.png
+    brain sim frames [--world NAME] [--place NAME ...] [--columns 4] -o frames.png
     brain sim places [--world NAME] -o DIR [--per-place 100] [--seed N]
 
 Bad input raises ``SimError``; the ``brain`` entry point prints it as one line.
@@ -103,6 +104,47 @@ def map_command(world_name: str, pose: str | None, output: str, t_s: float, scal
     image = draw_map(world, pose=robot_pose, sonar_rays=rays, scale_px_per_m=scale_px_per_m, t_s=t_s)
     _write_png(output, image)
     click.echo(f"wrote {output} ({image.shape[1]}x{image.shape[0]})")
+
+
+@sim.command("frames")
+@click.option("--world", "world_name", default="default", show_default=True, help="World name or YAML path.")
+@click.option("--place", "place_names", multiple=True,
+              help="A place to show (repeat; default: the labelled places, else every place).")
+@click.option("--columns", default=4, show_default=True, type=click.IntRange(1, 20), help="Pictures per row.")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="PNG file to write.")
+@click.option("--seed", default=0, show_default=True, type=int, help="Seed of the camera noise.")
+def frames_command(world_name: str, place_names: tuple[str, ...], columns: int, output: str, seed: int) -> None:
+    """A montage of what the camera sees at places, each picture with its name."""
+    import numpy as np
+
+    from sim.render import Renderer
+
+    world = load_world(world_name)
+    names = list(place_names) or list(world.labelled_places) or list(world.places)
+    if not names:
+        raise SimError(f"world {world.name!r} has no places to show; add 'places' to its file or give --place")
+    places = [world.place(n) for n in names]
+    renderer = Renderer(world, seed=seed)
+    pictures = [renderer.render(p.pose, rng=np.random.default_rng([seed, k])) for k, p in enumerate(places)]
+    image = montage(pictures, [f"{p.name} ({p.x_mm:.0f}, {p.y_mm:.0f}, {p.theta_deg:.0f})" for p in places], columns)
+    _write_png(output, image)
+    click.echo(f"wrote {output} ({image.shape[1]}x{image.shape[0]}, {len(places)} places)")
+
+
+def montage(pictures, labels, columns: int, gap_px: int = 4, caption_px: int = 16):
+    """Pictures of one size in rows of ``columns``, each with its caption below."""
+    import numpy as np
+
+    h, w = pictures[0].shape[:2]
+    rows = -(-len(pictures) // columns)
+    cell_h, cell_w = h + caption_px + gap_px, w + gap_px
+    sheet = np.full((rows * cell_h + gap_px, columns * cell_w + gap_px, 3), 255, np.uint8)
+    for k, (picture, label) in enumerate(zip(pictures, labels)):
+        y, x = gap_px + (k // columns) * cell_h, gap_px + (k % columns) * cell_w
+        sheet[y:y + h, x:x + w] = picture
+        cv2.putText(sheet, label, (x + 2, y + h + caption_px - 4), cv2.FONT_HERSHEY_SIMPLEX, 0.36, (40, 40, 40), 1,
+                    cv2.LINE_AA)
+    return sheet
 
 
 @sim.command("places")

@@ -1,8 +1,10 @@
 """A top-down picture of a world: for checking a world file, for showing where the
 robot and its sonars are, and for drawing navigation trails like figure 15.
 
-North (+y) is up. Walls are drawn in their surface colour, obstacles filled, places
-as labelled arrows, scenario starts as green and goals as red markers.
+North (+y) is up. Thin walls are drawn in their surface colour, thick ones filled
+dark (light over a doorway), floors and rugs pale in their colour, obstacles
+filled, places as labelled arrows, scenario starts as green and goals as red
+markers.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ Ray = tuple[tuple[float, float], tuple[float, float]]
 _BACKGROUND = (235, 235, 235)
 _ARENA_FLOOR = (250, 250, 250)
 _GRID = (205, 205, 205)
+_WALL = (70, 70, 70)  # a thick wall from the floor
+_LINTEL = (185, 185, 185)  # a thick wall above a doorway
 _TEXT = (40, 40, 40)
 _ROBOT = (0, 140, 255)
 _SONAR = (200, 120, 0)
@@ -76,12 +80,19 @@ def draw_map(
     image = np.full((canvas.height, canvas.width, 3), _BACKGROUND, dtype=np.uint8)
     ax0, ay0, ax1, ay1 = world.arena
     cv2.rectangle(image, canvas.px(ax0, ay1), canvas.px(ax1, ay0), _ARENA_FLOOR, thickness=-1)
+    for patch in world.floors + world.rugs:  # pale, so the places stay readable
+        pale = tuple(int(0.35 * c + 0.65 * 255) for c in patch.surface.color_bgr)
+        cv2.fillPoly(image, [canvas.pts(patch.polygon)], pale, lineType=cv2.LINE_AA)
     _draw_grid(image, canvas, world.arena)
     for o in world.obstacles:
         corners = canvas.pts(o.polygon)
         cv2.fillPoly(image, [corners], tuple(int(c) for c in o.surface.color_bgr), lineType=cv2.LINE_AA)
         cv2.polylines(image, [corners], True, _TEXT, 1, cv2.LINE_AA)
     for w in world.walls:
+        if w.thickness_mm > 0:
+            colour = _WALL if w.base_mm == 0 else _LINTEL
+            cv2.fillPoly(image, [canvas.pts(w.outline())], colour, lineType=cv2.LINE_AA)
+            continue
         thickness = 3 if w.base_mm == 0 else 2
         cv2.line(image, canvas.px(*w.start), canvas.px(*w.end), tuple(int(c) for c in w.surface.color_bgr),
                  thickness, cv2.LINE_AA)

@@ -96,3 +96,22 @@ def test_places_writes_a_labelled_dataset(tmp_path):
     assert len(set(labels.values())) == 14
     again = CliRunner().invoke(sim, ["places", "-o", str(out), "--per-place", "1"])
     assert again.exit_code != 0 and isinstance(again.exception, SimError)
+
+
+def test_frames_writes_a_montage_of_the_places(tmp_path):
+    out = tmp_path / "frames.png"
+    result = CliRunner().invoke(sim, ["frames", "--world", "office", "--place", "door-r1-view", "--place", "door-r2-view",
+                                      "--place", "hall-sofa", "--columns", "2", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    image = cv2.imread(str(out))
+    assert image.shape[1] > 2 * 320 and image.shape[0] > 2 * 240  # two rows of two
+    assert "3 places" in result.output
+    bad = CliRunner().invoke(sim, ["frames", "--world", "office", "--place", "nowhere", "-o", str(out)])
+    assert bad.exit_code != 0 and "has no place 'nowhere'" in str(bad.exception)
+
+
+def test_the_map_of_a_building_draws_thick_walls_and_floors(tmp_path):
+    out = tmp_path / "office.png"
+    assert CliRunner().invoke(sim, ["map", "--world", "office", "--scale", "40", "-o", str(out)]).exit_code == 0
+    image = cv2.imread(str(out))
+    assert image.shape[1] > 18 * 40 and (image == (70, 70, 70)).all(axis=2).sum() > 1000  # the walls, filled

@@ -12,7 +12,7 @@ move:
   chair-r1: {to: [1400, 2900], rotate_deg: 40}
   chair-r2: {to: [5300, 1800], rotate_deg: -30}
   chair-r3-1: {by: [-150, -100], rotate_deg: 20}
-  chair-r3-4: {by: [200, 150], rotate_deg: -35}
+  chair-r3-4: {by: [300, -150], rotate_deg: -35}
   chair-r4: {to: [3000, 7600], rotate_deg: 15}
   chair-r5: {to: [6600, 9300], rotate_deg: 60}
   bin-r1: {to: [3300, 4600]}

@@ -157,7 +157,7 @@ walls:
   - {name: poster-team-r1, start: [110, 4200], end: [110, 3400], base_mm: 1200, height_mm: 900, surface: poster_team}
   - {name: poster-sea-r2, start: [4060, 4200], end: [4060, 3400], base_mm: 1200, height_mm: 900, surface: poster_sea}
   - {name: poster-team-r5, start: [4060, 10200], end: [4060, 9400], base_mm: 1200, height_mm: 900, surface: poster_team}
-  - {name: whiteboard-r3, start: [9000, 4940], end: [11000, 4940], base_mm: 900, height_mm: 1200, surface: whiteboard}
+  - {name: whiteboard-r3, start: [11000, 110], end: [9000, 110], base_mm: 900, height_mm: 1200, surface: whiteboard}
   - {name: poster-hall, start: [17890, 8000], end: [17890, 9000], base_mm: 1200, height_mm: 1100, surface: poster_map}
   # windows: the hall's east wall and the north offices
   - {name: window-hall-e1, start: [17890, 1500], end: [17890, 3500], base_mm: 900, height_mm: 1500, surface: window}
@@ -257,8 +257,8 @@ places:
   corridor-east-west:   [11500, 6000, 180]
   r1-desk:              [2500, 2500, 180]
   r2-desk:              [6500, 2500, 180]
-  r3-whiteboard:        [10000, 4000, 90]
-  r4-counter:           [1500, 8000, 180]
+  r3-whiteboard:        [10000, 3500, 270]
+  r4-counter:           [1500, 8000, 90]
   r5-window:            [6000, 9500, 90]
   r6-shelves:           [10000, 8500, 90]
   hall-entrance-west:   [12500, 5500, 0]
