@@ -2,7 +2,8 @@
 """How fast the simulated camera renders, on one core.
 
 Renders a fixed tour of poses in a sim world at 320x240 and 640x480 and reports
-milliseconds per frame and frames per second. The baseline, measured in the same
+milliseconds per frame and frames per second, in CPU time of this one-threaded
+process (what one core spends: other programs on a shared machine do not count). The baseline, measured in the same
 run on the same pictures, is the floor no renderer of this design can go under: one
 bare ``cv2.remap`` of a whole frame from the texture atlas plus the sensor-noise
 step. The ratio says how much the ray casting and texture mapping cost on top.
@@ -53,18 +54,20 @@ def tour(world) -> list[tuple[float, float, float]]:
     return [p for p in poses if not body.collides(p, t_s=0.0)]
 
 
-def per_frame_ms(jobs: dict, n: int, rounds: int) -> dict[str, list[float]]:
-    """Milliseconds per call of each ``job(i)``, one figure per round of n calls.
-    The jobs take turns round by round, so a busy machine slows them alike."""
+def per_frame_ms(jobs: dict, n: int, rounds: int, clock=time.perf_counter) -> dict[str, list[float]]:
+    """Milliseconds per call of each ``job(i)``, one figure per round of n calls,
+    on ``clock`` (wall time, or ``time.process_time``: the CPU this process used,
+    which other programs on a shared machine do not inflate). The jobs take turns
+    round by round, so a busy machine slows them alike."""
     figures: dict[str, list[float]] = {name: [] for name in jobs}
     for job in jobs.values():
         job(0)
     for _ in range(rounds):
         for name, job in jobs.items():
-            start = time.perf_counter()
+            start = clock()
             for i in range(n):
                 job(i)
-            figures[name].append((time.perf_counter() - start) * 1000.0 / n)
+            figures[name].append((clock() - start) * 1000.0 / n)
     return figures
 
 
@@ -96,7 +99,7 @@ def bench_worlds(names: list[str], size: tuple[int, int], rounds: int) -> list[d
         bake[name] = time.perf_counter() - start
     jobs = {name: (lambda i, r=renderers[name], p=poses[name]: r.render(p[i % len(p)], t_s=0.1 * i)) for name in names}
     jobs["floor"] = floor_job(renderers[names[0]])
-    figures = per_frame_ms(jobs, max(len(p) for p in poses.values()), rounds)
+    figures = per_frame_ms(jobs, max(len(p) for p in poses.values()), rounds, clock=time.process_time)
     floor = statistics.median(figures["floor"])
     rows = []
     for name in names:
@@ -142,7 +145,7 @@ def main() -> None:
     args = parser.parse_args()
     cv2.setNumThreads(1)
     load = os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3
-    print(f"one core (cv2.setNumThreads(1)); load average {load[0]:.2f} on {os.cpu_count()} cores")
+    print(f"one core (cv2.setNumThreads(1)), CPU time of this process; load average {load[0]:.2f} on {os.cpu_count()} cores")
     extra = [w for w in args.worlds if w != "default"]
     rows = bench_worlds(["default", "default-people", *extra], SIZES[0], args.rounds)
     for size in SIZES[1:]:
@@ -154,7 +157,7 @@ def main() -> None:
     for r in small[2:]:
         print(f"{r['world']} against default at 320x240: x{small[0]['render_ms_median'] / r['render_ms_median']:.2f} "
               f"the frame rate (same run)")
-    report = {"target_fps_320x240": TARGET_FPS_320, "target_met": met, "threads": 1,
+    report = {"target_fps_320x240": TARGET_FPS_320, "target_met": met, "threads": 1, "clock": "process CPU time",
               "load_average_1min": round(load[0], 2), "cpu_count": os.cpu_count(), "results": rows}
     if args.views is not None:
         report["views"] = write_views(args.views)

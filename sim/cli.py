@@ -3,7 +3,7 @@
     brain sim worlds
     brain sim render [--world NAME] --pose X,Y,THETA -o view.png [--time S] [--seed N]
     brain sim map [--world NAME] [--pose X,Y,THETA] -o map.png
-    brain sim frames [--world NAME] [--place NAME ...] [--columns 4] -o frames.png
+    brain sim frames [--world NAME] [--place NAME ...] [--columns 4] [--clean] -o frames.png
     brain sim places [--world NAME] -o DIR [--per-place 100] [--seed N]
 
 Bad input raises ``SimError``; the ``brain`` entry point prints it as one line.
@@ -44,7 +44,7 @@ def _write_png(path: str, image) -> None:
     target = Path(path)
     if target.parent and not target.parent.exists():
         raise SimError(f"{target}: folder {target.parent} does not exist; create it first")
-    if not cv2.imwrite(str(target), image):
+    if not cv2.imwrite(str(target), image, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
         raise SimError(f"{target}: cannot write the image; use a .png name in a writable folder")
 
 
@@ -113,7 +113,9 @@ def map_command(world_name: str, pose: str | None, output: str, t_s: float, scal
 @click.option("--columns", default=4, show_default=True, type=click.IntRange(1, 20), help="Pictures per row.")
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), help="PNG file to write.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Seed of the camera noise.")
-def frames_command(world_name: str, place_names: tuple[str, ...], columns: int, output: str, seed: int) -> None:
+@click.option("--clean", is_flag=True, help="Without the camera's noise (smaller files, for documents).")
+def frames_command(world_name: str, place_names: tuple[str, ...], columns: int, output: str, seed: int,
+                   clean: bool) -> None:
     """A montage of what the camera sees at places, each picture with its name."""
     import numpy as np
 
@@ -124,7 +126,7 @@ def frames_command(world_name: str, place_names: tuple[str, ...], columns: int, 
     if not names:
         raise SimError(f"world {world.name!r} has no places to show; add 'places' to its file or give --place")
     places = [world.place(n) for n in names]
-    renderer = Renderer(world, seed=seed)
+    renderer = Renderer(world, seed=seed, noise=None) if clean else Renderer(world, seed=seed)
     pictures = [renderer.render(p.pose, rng=np.random.default_rng([seed, k])) for k, p in enumerate(places)]
     image = montage(pictures, [f"{p.name} ({p.x_mm:.0f}, {p.y_mm:.0f}, {p.theta_deg:.0f})" for p in places], columns)
     _write_png(output, image)
