@@ -70,7 +70,7 @@ def plan_shots(worlds: Sequence[World], per_place: int, seed: int, jitter: Place
     if not labels:
         raise SimError(f"world {worlds[0].name!r} has no places to take pictures of; add 'places' to its file")
     rng = np.random.default_rng(seed)
-    colliders = [_Collider(w, w.place(labels[0]).pose) for w in worlds]
+    colliders = [_Collider(w, [w.place(label).pose for label in labels]) for w in worlds]
     shots = []
     for label in labels:
         place = worlds[0].place(label)
@@ -84,11 +84,21 @@ def plan_shots(worlds: Sequence[World], per_place: int, seed: int, jitter: Place
 class _Collider:
     """Free-pose tests of one day: walls and furniture, and people at a time."""
 
-    def __init__(self, world: World, free_pose) -> None:
+    def __init__(self, world: World, poses) -> None:
         self.world = world
-        # SimBody refuses a colliding start: these test bodies start on a place.
-        self.static = SimBody(replace(world, people=()), start=free_pose, noise=NO_NOISE)
-        self.walkers = SimBody(world, start=free_pose, noise=NO_NOISE) if world.people else None
+        # SimBody refuses a colliding start: these test bodies start on a place
+        # that is free (of the people too, at time 0).
+        self.static = _body_on_a_free_place(replace(world, people=()), poses)
+        self.walkers = _body_on_a_free_place(world, poses) if world.people else None
+
+
+def _body_on_a_free_place(world: World, poses) -> SimBody:
+    for pose in poses:
+        try:
+            return SimBody(world, start=pose, noise=NO_NOISE)
+        except SimError:
+            continue
+    raise SimError(f"world {world.name!r}: every labelled place collides with something; move them off the furniture")
 
 
 def _free_shot(label, day, pose, collider: _Collider, rng: np.random.Generator, jitter: PlaceJitter) -> PlaceShot:

@@ -210,3 +210,11 @@ def test_the_office_scenarios_are_at_least_15_actions_long_some_between_rooms():
             lengths[(scenario.name, start)] = shortest_actions(world, world.place(start).pose, goal)
     assert all(n is not None and n >= MIN_SCENARIO_ACTIONS for n in lengths.values()), lengths
     assert lengths[("office-to-office", "r1-start")] >= 20  # R1 to R2: out, along the corridor, in
+
+
+def test_labelled_pictures_of_the_office_are_planned_on_each_of_its_days():
+    from sim.places import plan_shots
+
+    shots = plan_shots(day_worlds("office"), per_place=3, seed=3)
+    assert len(shots) == 3 * len(load_world("office").labelled_places)
+    assert {s.day for s in shots} == {0, 1, 2}  # a corridor walker stands on the first place at t=0 on one day
