@@ -157,8 +157,8 @@ def pose_conflict(world: World, pose: Sequence[float], footprint: Footprint = PI
     """What the robot standing at ``pose`` would touch at some time: None if it is
     free of the walls, obstacles and every person's whole walk; else a few words
     saying what (for one-line messages)."""
-    try:
-        body = SimBody(replace(world, people=()), start=pose, noise=NO_NOISE, footprint=footprint)
+    try:  # SimBody refuses a start that touches a wall or an obstacle
+        SimBody(replace(world, people=()), start=pose, noise=NO_NOISE, footprint=footprint)
     except SimError:
         return "a wall or obstacle"
     polygon = footprint.polygon(pose)
@@ -173,5 +173,4 @@ def pose_conflict(world: World, pose: Sequence[float], footprint: Footprint = PI
             if convex_polygons_overlap(polygon, np.asarray(person.polygon_at(float(t_s)))):
                 x, y = person.position_at(float(t_s))
                 return f"person {person.name!r} walking by ({x:.0f}, {y:.0f}) at t={float(t_s):.1f} s"
-    del body
     return None
