@@ -67,6 +67,13 @@ def shortest_actions(world: World, start_pose: Sequence[float], goal_pose: Seque
     return None
 
 
+def scenario_lengths(world: World, **options) -> dict[tuple[str, str], int | None]:
+    """``shortest_actions`` for every (scenario, start) of ``world``; ``options``
+    as for ``shortest_actions`` (step_mm, tolerance_mm, tolerance_deg, footprint)."""
+    return {(s.name, start): shortest_actions(world, world.place(start).pose, world.place(s.goal).pose, **options)
+            for s in world.scenarios for start in s.starts}
+
+
 class FreeGrid:
     """The grid poses reachable by the thesis's actions from one start pose, with
     which moves and turns are free (each tested once).

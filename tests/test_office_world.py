@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sim.errors import SimError
-from sim.grid import FreeGrid, pose_conflict, shortest_actions
+from sim.grid import FreeGrid, pose_conflict, scenario_lengths, shortest_actions
 from sim.motion import NO_NOISE, PIONEER_2DX, SimBody
 from sim.places import day_worlds
 from sim.render import Renderer
@@ -202,12 +202,8 @@ def test_the_office_floor_is_a_building():
 
 
 def test_the_office_scenarios_are_at_least_15_actions_long_some_between_rooms():
-    world = load_world("office")
-    lengths = {}
-    for scenario in world.scenarios:
-        goal = world.place(scenario.goal).pose
-        for start in scenario.starts:
-            lengths[(scenario.name, start)] = shortest_actions(world, world.place(start).pose, goal)
+    lengths = scenario_lengths(load_world("office"))
+    assert len(lengths) >= 5
     assert all(n is not None and n >= MIN_SCENARIO_ACTIONS for n in lengths.values()), lengths
     assert lengths[("office-to-office", "r1-start")] >= 20  # R1 to R2: out, along the corridor, in
 
