@@ -35,16 +35,25 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from sim.bake import (  # noqa: F401  (re-exported: the renderer's baking lives in sim.bake)
+    DIRECTIONAL_ELEVATION_DEG,
+    LIGHTING_GRID_MM,
+    MAX_LEVELS,
+    POINT_LIGHT_REACH_MM,
+    LightModel,
+    TextureAtlas,
+    _grid_centres,
+    _lit,
+    _person_texture,
+    _plane_texture,
+    _tiled,
+    paint_patches,
+)
 from sim.errors import SimError
-from sim.textures import texture_kind, texture_tile
-from sim.world import Light, Surface, World
+from sim.world import Surface, World
 
 NEAR_MM = 20.0  # faces closer to the camera than this are not drawn [mm]
 FAR_MM = 100_000.0  # the floor and ceiling end here [mm]
-MAX_LEVELS = 7  # mip-map levels per texture, level 0 included
-DIRECTIONAL_ELEVATION_DEG = 30.0  # daylight falls this steeply onto the floor [deg]
-POINT_LIGHT_REACH_MM = 3500.0  # a lamp gives half its light at this distance [mm]
-LIGHTING_GRID_MM = 100.0  # lighting is evaluated on this grid and interpolated [mm]
 ATLAS_BUDGET_TEXELS = 14_000_000  # all baked textures together, level 0 [texels]
 FACE_TEXEL_MM = 2.5  # texel size on faces the robot can touch [mm]
 TEXEL_GROWTH_PER_MM = 1 / 400  # texels grow by this [mm] per mm of distance from the arena
@@ -53,197 +62,6 @@ CEILING_TEXEL_MM = 24.0  # [mm]
 TOP_TEXEL_MM = 3.0  # obstacle tops [mm]
 PERSON_TEXEL_MM = 4.0  # [mm]
 FLOOR_MARGIN_MM = 1000.0  # floor and ceiling extend this far beyond the walls [mm]
-
-
-# ----------------------------------------------------------------------------------
-# Light
-# ----------------------------------------------------------------------------------
-
-
-class LightModel:
-    """Lambert lighting from a world's lights: the BGR factor a surface point's
-    texture colour is multiplied with.
-
-    Ambient light reaches everything. Directional light (daylight) travels along
-    ``direction_deg`` and falls ``DIRECTIONAL_ELEVATION_DEG`` steeply, so it lights
-    faces turned towards where it comes from and, weaker, the floor. A point light
-    (a lamp at ``height_mm``) lights by the cosine of incidence and fades as
-    1 / (1 + (d / POINT_LIGHT_REACH_MM)^2)."""
-
-    def __init__(self, lights: tuple[Light, ...]) -> None:
-        self.ambient = np.zeros(3)
-        self.directional: list[tuple[np.ndarray, np.ndarray]] = []  # (unit direction xyz, bgr)
-        self.points: list[tuple[np.ndarray, np.ndarray]] = []  # (position xyz [mm], bgr)
-        elevation = math.radians(DIRECTIONAL_ELEVATION_DEG)
-        for light in lights:
-            bgr = light.intensity * np.asarray(light.color_bgr, dtype=np.float64)
-            if light.kind == "ambient":
-                self.ambient += bgr
-            elif light.kind == "directional":
-                a = math.radians(light.direction_deg)
-                travel = np.array([math.cos(a) * math.cos(elevation), math.sin(a) * math.cos(elevation), -math.sin(elevation)])
-                self.directional.append((travel, bgr))
-            elif light.kind == "point":
-                if light.position is None:
-                    raise SimError(f"point light without a position in {lights!r}; give it 'position: [x, y]'")
-                self.points.append((np.array([*light.position, light.height_mm], dtype=np.float64), bgr))
-            else:
-                raise SimError(f"unknown light kind {light.kind!r}; use ambient, directional or point")
-
-    def shade(self, points_mm: np.ndarray, normals: np.ndarray) -> np.ndarray:
-        """(n, 3) BGR factors for surface points (n, 3) [mm] with unit normals (n, 3)."""
-        out = np.broadcast_to(self.ambient, points_mm.shape).copy()
-        for travel, bgr in self.directional:
-            lambert = np.clip(-(normals @ travel), 0.0, None)
-            out += lambert[:, None] * bgr
-        for position, bgr in self.points:
-            to_light = position[None, :] - points_mm
-            dist = np.linalg.norm(to_light, axis=1)
-            lambert = np.clip(np.einsum("ij,ij->i", normals, to_light) / np.maximum(dist, 1.0), 0.0, None)
-            fade = 1.0 / (1.0 + (dist / POINT_LIGHT_REACH_MM) ** 2)
-            out += (lambert * fade)[:, None] * bgr
-        return out
-
-
-def _lit(image: np.ndarray, shade_grid: np.ndarray) -> np.ndarray:
-    """Multiply an image by a coarse grid of BGR shading factors, interpolated."""
-    h, w = image.shape[:2]
-    shade = cv2.resize(shade_grid.astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
-    return np.clip(image.astype(np.float32) * shade, 0, 255).astype(np.uint8)
-
-
-def _grid_centres(length_mm: float, texels: int) -> tuple[np.ndarray, int]:
-    """Positions [mm] of a coarse lighting grid along one side of a texture."""
-    n = int(min(texels, max(2, math.ceil(length_mm / LIGHTING_GRID_MM) + 1)))
-    return np.linspace(0.0, length_mm, n), n
-
-
-# ----------------------------------------------------------------------------------
-# Texture images in world units
-# ----------------------------------------------------------------------------------
-
-
-def _tiled(surface: Surface, width_mm: float, z0_mm: float, z1_mm: float, w_px: int, h_px: int) -> np.ndarray:
-    """A face's texture, w_px x h_px, spanning [0, width_mm] along the face and
-    heights z1 (row 0) down to z0 (last row); repeated tiles rest on the floor."""
-    spec = texture_kind(surface.texture)
-    tile = texture_tile(surface.texture, surface.color_bgr, surface.seed)
-    if spec.fitted:
-        return cv2.resize(tile, (w_px, h_px), interpolation=cv2.INTER_AREA if w_px < tile.shape[1] else cv2.INTER_LINEAR)
-    mm_per_px_x = width_mm / w_px
-    mm_per_px_z = (z1_mm - z0_mm) / h_px
-    tile_w_mm = spec.tile_span * surface.scale_mm
-    tile_h_mm = tile_w_mm * tile.shape[0] / tile.shape[1]
-    tw = max(1, int(round(tile_w_mm / mm_per_px_x)))
-    th = max(1, int(round(tile_h_mm / mm_per_px_z)))
-    small = cv2.resize(tile, (tw, th), interpolation=cv2.INTER_AREA if tw < tile.shape[1] else cv2.INTER_LINEAR)
-    below = int(round(z0_mm / mm_per_px_z))  # rows between the floor and this face's bottom
-    total_rows = h_px + below
-    reps_y = total_rows // th + 2
-    reps_x = w_px // tw + 2
-    big = np.tile(small, (reps_y, reps_x, 1))
-    # the bottom row of a tile sits on the floor: count rows up from the big image's end
-    end = reps_y * th - below
-    return np.ascontiguousarray(big[end - h_px:end, :w_px])
-
-
-def _plane_texture(surface: Surface, bounds: tuple[float, float, float, float], w_px: int, h_px: int) -> np.ndarray:
-    """A horizontal surface's texture over world ``bounds`` (x0, y0, x1, y1) [mm]:
-    pixel (r, c) shows world point (x0 + (c + .5) * sx, y0 + (r + .5) * sy)."""
-    x0, y0, x1, y1 = bounds
-    spec = texture_kind(surface.texture)
-    tile = texture_tile(surface.texture, surface.color_bgr, surface.seed)
-    if spec.fitted:
-        return cv2.resize(tile, (w_px, h_px), interpolation=cv2.INTER_AREA)
-    mm_x = (x1 - x0) / w_px
-    mm_y = (y1 - y0) / h_px
-    tile_w_mm = spec.tile_span * surface.scale_mm
-    tile_h_mm = tile_w_mm * tile.shape[0] / tile.shape[1]
-    tw = max(1, int(round(tile_w_mm / mm_x)))
-    th = max(1, int(round(tile_h_mm / mm_y)))
-    small = cv2.resize(tile, (tw, th), interpolation=cv2.INTER_AREA if tw < tile.shape[1] else cv2.INTER_LINEAR)
-    # tiles are anchored at the world origin so neighbouring surfaces line up
-    off_x = int(round((x0 / mm_x) % tw))
-    off_y = int(round((y0 / mm_y) % th))
-    big = np.tile(small, (h_px // th + 3, w_px // tw + 3, 1))
-    return np.ascontiguousarray(big[off_y:off_y + h_px, off_x:off_x + w_px])
-
-
-TROUSERS_BGR = ((140, 95, 60), (100, 140, 160), (95, 95, 100), (60, 60, 70), (150, 150, 140))  # jeans, khaki, greys
-
-
-def _person_texture(surface: Surface, width_mm: float, height_mm: float, w_px: int, h_px: int) -> np.ndarray:
-    """A walking person's side: shoes, trousers, a belt, the coat (the person's
-    surface), a face under a mop of hair."""
-    image = _tiled(surface, width_mm, 0.0, height_mm, w_px, h_px).copy()
-    rng = np.random.default_rng([surface.seed, 0xB0D1])
-
-    def rows(above_floor_mm: float) -> int:
-        return int(round(h_px * (1.0 - above_floor_mm / height_mm)))
-
-    trousers = np.array(TROUSERS_BGR[int(rng.integers(len(TROUSERS_BGR)))], np.float32) * rng.uniform(0.8, 1.15)
-    legs = image[rows(0.47 * height_mm):]
-    legs[:] = np.clip(trousers * (0.92 + 0.08 * np.linspace(1, -1, legs.shape[1]))[None, :, None], 0, 255).astype(np.uint8)
-    image[rows(0.47 * height_mm):rows(0.47 * height_mm) + max(1, h_px // 90)] = 35  # belt
-    image[rows(80.0):] = np.uint8(40)  # shoes
-    skin = np.clip(np.array([120, 150, 200], np.float32) * rng.uniform(0.55, 1.1), 0, 255).astype(np.uint8)
-    hair = np.clip(np.array([30, 40, 50], np.float32) * rng.uniform(0.5, 2.5), 0, 255).astype(np.uint8)
-    image[:rows(0.87 * height_mm)] = skin
-    image[:rows(0.95 * height_mm)] = hair
-    return image
-
-
-# ----------------------------------------------------------------------------------
-# The atlas
-# ----------------------------------------------------------------------------------
-
-
-class TextureAtlas:
-    """Every baked texture with its mip-map pyramid in one image, so that a whole
-    frame is one ``cv2.remap``. Each level sits in its own rectangle with a one
-    texel border copied from its edge, so bilinear sampling never bleeds."""
-
-    def __init__(self) -> None:
-        self._pyramids: list[list[np.ndarray]] = []
-
-    def add(self, image: np.ndarray) -> int:
-        levels = [image]
-        while len(levels) < MAX_LEVELS and min(levels[-1].shape[:2]) >= 4:
-            levels.append(cv2.pyrDown(levels[-1]))
-        self._pyramids.append(levels)
-        return len(self._pyramids) - 1
-
-    def build(self) -> tuple[np.ndarray, np.ndarray]:
-        """Return (atlas image, table) where ``table[entry, level]`` is
-        (x0, y0, width, height) [texels] of that level, the last level repeated."""
-        rects = [(e, lvl, img.shape[1] + 2, img.shape[0] + 2)
-                 for e, levels in enumerate(self._pyramids) for lvl, img in enumerate(levels)]
-        area = sum(w * h for _, _, w, h in rects)
-        width = int(min(16000, max(max(w for _, _, w, _ in rects), math.sqrt(area) * 1.15)))
-        rects.sort(key=lambda r: -r[3])
-        placed = {}
-        x = y = shelf_h = 0
-        for e, lvl, w, h in rects:
-            if x + w > width:
-                x, y, shelf_h = 0, y + shelf_h, 0
-            placed[(e, lvl)] = (x, y)
-            x += w
-            shelf_h = max(shelf_h, h)
-        height = y + shelf_h
-        if height >= 32000:
-            raise SimError(f"the world's textures need an atlas of {width} x {height} texels; "
-                           f"lower ATLAS_BUDGET_TEXELS or simplify the world")
-        atlas = np.full((height, width, 4), 255, np.uint8)  # 4 channels: OpenCV's fast remap path
-        table = np.zeros((len(self._pyramids), MAX_LEVELS, 4), np.float64)
-        for e, levels in enumerate(self._pyramids):
-            for lvl in range(MAX_LEVELS):
-                img = levels[min(lvl, len(levels) - 1)]
-                x0, y0 = placed[(e, min(lvl, len(levels) - 1))]
-                if lvl < len(levels):
-                    padded = cv2.copyMakeBorder(img, 1, 1, 1, 1, cv2.BORDER_REPLICATE)
-                    atlas[y0:y0 + padded.shape[0], x0:x0 + padded.shape[1], :3] = padded
-                table[e, lvl] = (x0 + 1, y0 + 1, img.shape[1], img.shape[0])
-        return atlas, table
 
 
 # ----------------------------------------------------------------------------------
@@ -437,11 +255,15 @@ class Renderer:
         x0, x1 = float(min(ends[:, 0].min(), ends[:, 2].min())), float(max(ends[:, 0].max(), ends[:, 2].max()))
         y0, y1 = float(min(ends[:, 1].min(), ends[:, 3].min())), float(max(ends[:, 1].max(), ends[:, 3].max()))
         self._inside = (x0 - 1.0, y0 - 1.0, x1 + 1.0, y1 + 1.0)
+        # a face from the floor to this height hides all behind it
+        self._scene_top_mm = max([world.ceiling_height_mm] + [f.top_mm for f in faces])
         self._plane_bounds = (x0 - FLOOR_MARGIN_MM, y0 - FLOOR_MARGIN_MM, x1 + FLOOR_MARGIN_MM, y1 + FLOOR_MARGIN_MM)
 
         # texel size: fine where the robot comes close, coarser far away, within budget
         wanted = [FACE_TEXEL_MM + _distance_to_rect(f.p0, f.p1, world.arena) * TEXEL_GROWTH_PER_MM for f in static]
-        area = sum(math.dist(f.p0, f.p1) * (f.top_mm - f.bottom_mm) / (m * m) * 2 for f, m in zip(static, wanted))
+        seen = [self._seen_sides(f) for f in static]
+        area = sum(math.dist(f.p0, f.p1) * (f.top_mm - f.bottom_mm) / (m * m) * sum(sides)
+                   for f, m, sides in zip(static, wanted, seen))
         bw, bh = self._plane_bounds[2] - self._plane_bounds[0], self._plane_bounds[3] - self._plane_bounds[1]
         area += bw * bh * (FLOOR_TEXEL_MM**-2 + CEILING_TEXEL_MM**-2)
         stretch = max(1.0, math.sqrt(area / ATLAS_BUDGET_TEXELS))
@@ -449,12 +271,13 @@ class Renderer:
         atlas = TextureAtlas()
         n = len(static)
         entry = np.zeros((n, 2), np.int64)  # [face, 0]: seen from its right side, [face, 1]: from its left
-        for i, (face, mm) in enumerate(zip(static, wanted)):
-            entry[i] = self._bake_face_sides(atlas, face, mm * stretch)
+        for i, (face, mm, sides) in enumerate(zip(static, wanted, seen)):
+            entry[i] = self._bake_face_sides(atlas, face, mm * stretch, sides)
         p0 = np.array([f.p0 for f in static], float).reshape(n, 2)
         self._static_faces = _Faces(p0, np.array([f.p1 for f in static], float).reshape(n, 2) - p0,
                                     np.array([f.bottom_mm for f in static], float),
-                                    np.array([f.top_mm for f in static], float), entry)
+                                    np.array([f.top_mm for f in static], float), entry,
+                                    np.array([f.one_sided for f in static], bool))
         self._tops = [t for t in world.tops() if t.height_mm < self.mount_height_mm - 1.0]
         top_entries, top_bounds = [], []
         for top in self._tops:
@@ -475,32 +298,45 @@ class Renderer:
                                                          up=False))
         self._atlas, self._table = atlas.build()
 
-    def _bake_face_sides(self, atlas: TextureAtlas, face, mm_per_texel: float) -> tuple[int, int]:
+    def _seen_sides(self, face) -> tuple[bool, bool]:
+        """Whether the camera can ever see the face from its right, from its left:
+        not from outside the scene, from inside an obstacle, or a solid's inside."""
+        p0, p1 = np.array(face.p0, float), np.array(face.p1, float)
+        edge = (p1 - p0) / max(math.dist(face.p0, face.p1), 1e-9)
+        right, mid = np.array([edge[1], -edge[0]]), (p0 + p1) / 2
+        sides = []
+        for side in (right, -right):
+            probe = mid + 30.0 * side
+            inside = (self._inside[0] <= probe[0] <= self._inside[2] and self._inside[1] <= probe[1] <= self._inside[3])
+            in_obstacle = any(_point_in_convex(tuple(probe), o.polygon) for o in self.world.obstacles if o.height_mm > 0)
+            sides.append(inside and not in_obstacle and not (face.one_sided and sides))
+        return sides[0], sides[1]
+
+    def _bake_face_sides(self, atlas: TextureAtlas, face, mm_per_texel: float, seen: tuple[bool, bool]) -> tuple[int, int]:
         length = math.dist(face.p0, face.p1)
         height = face.top_mm - face.bottom_mm
-        w_px = max(2, int(round(length / mm_per_texel)))
-        h_px = max(2, int(round(height / mm_per_texel)))
-        base = _tiled(face.surface, length, face.bottom_mm, face.top_mm, w_px, h_px)
+        w_px = max(2, int(round(length / mm_per_texel))) if any(seen) else 2
+        h_px = max(2, int(round(height / mm_per_texel))) if any(seen) else 2
+        right_surface, left_surface = face.surface, face.surface_left or face.surface
+        base = _tiled(right_surface, length, face.bottom_mm, face.top_mm, w_px, h_px)
+        base_left = base if left_surface == right_surface else _tiled(left_surface, length, face.bottom_mm,
+                                                                      face.top_mm, w_px, h_px)
         p0, p1 = np.array(face.p0, float), np.array(face.p1, float)
         edge = (p1 - p0) / max(length, 1e-9)
         right = np.array([edge[1], -edge[0]])
-        mid = (p0 + p1) / 2
         us, nu = _grid_centres(length, w_px)
         zs, nz = _grid_centres(height, h_px)
         grid_xy = p0[None, None, :] + us[None, :, None] * edge[None, None, :]
         points = np.concatenate([np.broadcast_to(grid_xy, (nz, nu, 2)),
                                  (face.top_mm - zs)[:, None, None] * np.ones((nz, nu, 1))], axis=2).reshape(-1, 3)
         ids = []
-        for side in (right, -right):
-            probe = mid + 30.0 * side
-            faces_inside = (self._inside[0] <= probe[0] <= self._inside[2] and self._inside[1] <= probe[1] <= self._inside[3])
-            in_obstacle = any(_point_in_convex(tuple(probe), o.polygon) for o in self.world.obstacles if o.height_mm > 0)
-            if not faces_inside or in_obstacle:
+        for side, image, visible in ((right, base, seen[0]), (-right, base_left, seen[1])):
+            if not visible:
                 ids.append(None)
                 continue
             normals = np.broadcast_to(np.array([side[0], side[1], 0.0]), points.shape)
             shade = self._light.shade(points, normals).reshape(nz, nu, 3)
-            ids.append(atlas.add(_lit(base, shade)))
+            ids.append(atlas.add(_lit(image, shade)))
         if ids[0] is None and ids[1] is None:
             ids[0] = atlas.add(base)
         return (ids[0] if ids[0] is not None else ids[1], ids[1] if ids[1] is not None else ids[0])
@@ -531,6 +367,8 @@ class Renderer:
         w_px = max(2, int(round((x1 - x0) / mm_per_texel)))
         h_px = max(2, int(round((y1 - y0) / mm_per_texel)))
         base = _plane_texture(surface, bounds, w_px, h_px)
+        if up and height_mm == 0.0:
+            base = paint_patches(base, self.world.floors + self.world.rugs, bounds)
         xs, nx = _grid_centres(x1 - x0, w_px)
         ys, ny = _grid_centres(y1 - y0, h_px)
         gx, gy = np.meshgrid(x0 + xs, y0 + ys)
@@ -646,7 +484,8 @@ class Renderer:
             poly = np.array(person.polygon_at(t_s), float)
             n = len(poly)
             entry = np.repeat(self._person_entries[person.name][:, None], 2, axis=1)
-            parts.append(_Faces(poly, np.roll(poly, -1, axis=0) - poly, np.zeros(n), np.full(n, person.height_mm), entry))
+            parts.append(_Faces(poly, np.roll(poly, -1, axis=0) - poly, np.zeros(n), np.full(n, person.height_mm), entry,
+                                np.ones(n, bool)))
         return _Faces.joined(parts)
 
     def _visible_spans(self, cam: tuple[float, float], c: float, s: float, t_s: float) -> "_Spans":
@@ -670,13 +509,15 @@ class Renderer:
             valid = (depth > NEAR_MM) & (along >= 0.0) & (along <= 1.0)
             row_top = cy - (f * (faces.top - ch)) / depth
             row_bot = cy - (f * (faces.bottom - ch)) / depth
-        # a face covering the whole column hides everything behind it
-        full = valid & (row_top <= 0.0) & (row_bot >= canvas_h)
+        # a face covering the whole column hides everything behind it, and so does a
+        # wall from floor to ceiling: all behind it lies between the two and shrinks
+        full = valid & (((row_top <= 0.0) & (row_bot >= canvas_h)) | ((faces.bottom <= 0.0) & (faces.top >= self._scene_top_mm))[None, :])
         occluder = np.where(full, depth, np.inf).min(axis=1, initial=np.inf)
         key = np.where(valid & (depth <= occluder[:, None]), depth, np.inf)
         n_faces = key.shape[1]
         tops = self._top_spans(cam, dx, dy) if self._tops else None
         if tops is not None:
+            tops = (np.where(tops[0] <= occluder[:, None], tops[0], np.inf), tops[1], tops[2])
             key = np.concatenate([key, tops[0]], axis=1)
             row_top = np.concatenate([row_top, tops[1]], axis=1)
             row_bot = np.concatenate([row_bot, tops[2]], axis=1)
@@ -842,6 +683,7 @@ class _Faces:
     bottom: np.ndarray
     top: np.ndarray
     entry: np.ndarray
+    one_sided: np.ndarray  # seen only from the right (a side of a solid): culled when the camera is on its left
 
     @property
     def length(self) -> np.ndarray:
@@ -849,10 +691,12 @@ class _Faces:
 
     @staticmethod
     def joined(parts: list["_Faces"]) -> "_Faces":
-        return _Faces(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("p0", "edge", "bottom", "top", "entry")))
+        return _Faces(*(np.concatenate([getattr(p, name) for p in parts])
+                        for name in ("p0", "edge", "bottom", "top", "entry", "one_sided")))
 
     def in_view(self, cam, c: float, s: float, left_offset: float, right_offset: float) -> "_Faces":
-        """The faces not entirely behind the camera or beside the field of view."""
+        """The faces not entirely behind the camera or beside the field of view,
+        and not the back of a solid."""
         rel0 = self.p0 - np.asarray(cam)
         rel1 = rel0 + self.edge
         fwd0, fwd1 = rel0 @ (c, s), rel1 @ (c, s)
@@ -860,8 +704,10 @@ class _Faces:
         behind = (fwd0 < NEAR_MM) & (fwd1 < NEAR_MM)
         beyond_left = (lat0 > fwd0 * left_offset) & (lat1 > fwd1 * left_offset)
         beyond_right = (lat0 < fwd0 * right_offset) & (lat1 < fwd1 * right_offset)
-        keep = ~(behind | beyond_left | beyond_right)
-        return _Faces(self.p0[keep], self.edge[keep], self.bottom[keep], self.top[keep], self.entry[keep])
+        back = self.one_sided & (rel0[:, 0] * self.edge[:, 1] - rel0[:, 1] * self.edge[:, 0] >= 0.0)
+        keep = ~(behind | beyond_left | beyond_right | back)
+        return _Faces(self.p0[keep], self.edge[keep], self.bottom[keep], self.top[keep], self.entry[keep],
+                      self.one_sided[keep])
 
 
 @dataclass(frozen=True)
