@@ -81,8 +81,8 @@ class PoseNavigator:
     ``motion_floor_mm`` / ``motion_floor_deg``: odometry noise of one action;
     ``resetting``: share of particles drawn afresh from the matches each step;
     ``arrive_mm`` / ``arrive_deg`` / ``arrive_confidence``: when a goal pose
-    counts as reached (``picture_arrive_deg`` for a goal picture, whose own match
-    then judges the heading); ``goal_match``: how close (in same-spot scales) the
+    counts as reached (``picture_arrive_mm`` / ``picture_arrive_deg`` for a goal
+    picture, whose own match then judges the heading); ``goal_match``: how close (in same-spot scales) the
     picture must be to the goal picture; ``goal_hypotheses``: goal places one
     goal picture may stand for; ``goal_sharpness``: how much more PHOG is
     trusted when placing one picture alone; ``qmdp``: choose on the whole belief
@@ -95,7 +95,7 @@ class PoseNavigator:
                  place_sigma_mm: float = 250.0, place_sigma_deg: float = 15.0,
                  motion_fraction: float = 0.06, motion_floor_mm: float = 20.0, motion_floor_deg: float = 2.0,
                  resetting: float = 0.03, arrive_mm: float = 350.0, arrive_deg: float = 40.0,
-                 picture_arrive_deg: float = 90.0,
+                 picture_arrive_mm: float = 250.0, picture_arrive_deg: float = 90.0,
                  arrive_confidence: float = 0.6, goal_match: float | None = 2.5, goal_hypotheses: int = 4,
                  goal_sharpness: float = 4.0,
                  qmdp: bool = False,
@@ -119,7 +119,7 @@ class PoseNavigator:
         self.motion_floor = np.array([motion_floor_mm, math.radians(motion_floor_deg)])
         self.resetting = float(resetting)
         self.arrive_pose = np.array([arrive_mm, math.radians(arrive_deg)])
-        self.arrive_picture = np.array([arrive_mm, math.radians(picture_arrive_deg)])
+        self.arrive_picture = np.array([picture_arrive_mm, math.radians(picture_arrive_deg)])
         self.arrive = self.arrive_pose
         self.arrive_confidence = float(arrive_confidence)
         self.goal_match = goal_match
