@@ -129,6 +129,7 @@ class _Motion:
     session: int
     command_mark: int  # sip_count when the last command went out
     commanded_s: float
+    standing_at_command: bool = False  # the robot stood still when the last command went out
     rotation_deg: float = 0.0
     last_theta_deg: float = 0.0
     last_sip: int = 0
@@ -164,6 +165,24 @@ class BodyController:
         self._motion: _Motion | None = None
         self._limit_commands = (limits or MotionLimits()).commands()
         self._limits_session = 0  # the session the limits were last sent in
+        # The last SIP that reported a stall, (session, sip_count): the firmware sets
+        # the flags for one SIP only, and a poll sees only the newest state, so a
+        # stall between two polls would be missed (or not, by thread timing).
+        self._last_stall: tuple[int, int] = (0, -1)
+        client.add_state_listener(self._note_stall)
+
+    def _note_stall(self, state: RobotState) -> None:
+        if state.stalled:
+            self._last_stall = (state.session, state.sip_count)
+
+    def _stalled_since_command(self, motion: _Motion, state: RobotState) -> bool:
+        """A stall reported after the command took effect: from the second SIP after
+        it, or the first when the robot stood still (nothing else could stall it)."""
+        session, sip = self._last_stall
+        if session != motion.session or state.session != motion.session:
+            return False
+        first_trusted = motion.command_mark + (1 if motion.standing_at_command else _SIPS_TO_SEE_COMMAND)
+        return sip >= first_trusted
 
     @property
     def busy(self) -> bool:
@@ -201,7 +220,7 @@ class BodyController:
             state.session == motion.session
             and state.sip_count >= motion.command_mark + _SIPS_TO_SEE_COMMAND
         )
-        if seen and state.stalled:
+        if (seen and state.stalled) or self._stalled_since_command(motion, state):
             return self._finish("stalled", state, now)
         if motion.check_obstacle and self._obstacle_check is not None and self._obstacle_check(state):
             return self._finish("obstacle", state, now)
@@ -274,6 +293,7 @@ class BodyController:
             session=state.session,
             command_mark=state.sip_count,
             commanded_s=now,
+            standing_at_command=not state.moving,
             last_theta_deg=state.theta_deg,
             last_sip=state.sip_count,
         )
@@ -315,6 +335,7 @@ class BodyController:
             motion.session = state.session
             motion.command_mark = state.sip_count
             motion.commanded_s = now
+            motion.standing_at_command = not state.moving
 
     def _track(self, motion: _Motion, state: RobotState) -> None:
         if state.sip_count != motion.last_sip:

@@ -170,9 +170,27 @@ class RobotSession:
         self.recorder: DatasetWriter | None = None
         self._record_truth = record_truth
         self._closers: list[Callable[[], None]] = []
+        self._owner = None  # the opening thread's clock participation
 
     # -- life cycle --------------------------------------------------------------
     def open(self) -> "RobotSession":
+        """Connect everything. The opening thread stays a clock participant until
+        ``close()``: on simulated time the world stands still while the thread that
+        owns the session computes between two modes (building a navigator, placing
+        the robot), so what happens does not depend on how long that takes."""
+        config = self.config
+        if self._owner is None:
+            self._owner = self.clock.participant()
+            self._owner.__enter__()
+        try:
+            self._open_parts()
+        except BaseException:
+            owner, self._owner = self._owner, None
+            owner.__exit__(None, None, None)
+            raise
+        return self
+
+    def _open_parts(self) -> None:
         config = self.config
         with self.clock.participant():
             if config.uses_simulator:
@@ -203,7 +221,6 @@ class RobotSession:
                                settle_s=min(0.3, 0.5 / config.camera.fps),
                                camera_stale_s=config.camera.stale_after_s)
             self.memory.wait_newer(names.ROBOT_POSE, None, 5.0)
-        return self
 
     def close(self) -> None:
         """Motors stopped, dataset flushed, camera released, port closed, Memory's log
@@ -222,6 +239,9 @@ class RobotSession:
                     log.warning("while closing: %s", exc)
         if self.memory_log is not None:
             self.memory_log.close()
+        owner, self._owner = self._owner, None
+        if owner is not None:
+            owner.__exit__(None, None, None)
 
     def __enter__(self) -> "RobotSession":
         return self.open()

@@ -3,10 +3,14 @@
 Three implementations share one small interface:
 
 * ``RealClock``: wall-clock time, for the real Pioneer and real-time teleop.
-* ``VirtualClock``: discrete-event simulated time. Time stands still while any
+* ``VirtualClock``: discrete-event simulated time. Time stands still while a
   *participant* thread is running and jumps to the next deadline as soon as every
-  participant is waiting on the clock. The simulator therefore runs as fast as the
-  CPU allows, deterministically, and a 100 ms SIP cycle costs no real sleeping.
+  participant is waiting on the clock. Participants take turns: one runs at a
+  time, and the next is the first by registration rank whose wait is over (its
+  predicate holds or its deadline came), so the order of events within one
+  instant is the same on every run, on any machine and under any load. The
+  simulator therefore runs as fast as one core allows, the same way every time,
+  and a 100 ms SIP cycle costs no real sleeping.
 * ``ManualClock``: a ``VirtualClock`` whose time moves only when a test calls
   ``advance()``.
 
@@ -19,7 +23,11 @@ Rules that keep a ``VirtualClock`` from stalling:
 3. Threads that should hold time back while they compute are participants: start
    them with ``start_thread()`` or wrap the body in ``with clock.participant():``.
    Threads that are not participants never hold time back.
-4. Never wait on the clock while holding a lock another participant needs.
+4. Never wait on the clock while holding a lock another participant needs, and
+   never let a participant block on anything but the clock (an ``Event``, a
+   queue) for what another participant does: only one runs at a time.
+5. Predicates are evaluated by whichever thread hands the turn on: they must be
+   quick, side-effect free and must not wait.
 """
 
 from __future__ import annotations
@@ -86,73 +94,132 @@ class RealClock:
         return not thread.is_alive()
 
 
+class _Participant:
+    """One participant thread's place in the run order and what it waits for."""
+
+    __slots__ = ("order", "depth", "cond", "predicate", "deadline", "waiting", "result")
+
+    def __init__(self, order: int, lock) -> None:
+        self.order = order  # registration rank: among threads due at one instant, lower runs first
+        self.depth = 0  # participant() nesting
+        self.cond = threading.Condition(lock)
+        self.predicate: Callable[[], bool] = _always
+        self.deadline = math.inf  # [s] of the clock
+        self.waiting = True  # a new participant waits for its first turn
+        self.result: bool | None = True
+
+
+def _always() -> bool:
+    return True
+
+
 class VirtualClock:
-    """Simulated time that advances only when every participant waits on it."""
+    """Simulated time that advances only when every participant waits on it, and
+    participants that run one at a time, in a fixed order."""
+
+    _auto_advance = True
 
     def __init__(self, start: float = 0.0) -> None:
         self._now = float(start)
-        self._cond = threading.Condition()
-        self._participants: dict[int, int] = {}  # thread ident -> nesting depth
-        self._waiting: dict[int, float] = {}  # thread ident -> deadline [s]
+        self._lock = threading.RLock()
+        self._cond = threading.Condition(self._lock)  # non-participant waiters
+        self._by_thread: dict[int, _Participant] = {}
+        self._order: list[_Participant] = []  # every participant, by registration rank
+        self._next_rank = 0
+        self._runner: _Participant | None = None  # the one participant running now
+        self._outside: dict[int, float] = {}  # non-participant waiter -> deadline [s]
 
     def now(self) -> float:
         return self._now
 
     def sleep(self, seconds: float) -> None:
-        self.wait_for(lambda: False, max(0.0, seconds))
+        self.wait_for(_never, max(0.0, seconds))
 
     def wait_for(self, predicate: Callable[[], bool], timeout: float | None) -> bool:
         me = threading.get_ident()
-        with self._cond:
+        with self._lock:
             deadline = math.inf if timeout is None else self._now + timeout
-            while True:
-                if predicate():
-                    return True
-                if self._now >= deadline:
-                    return False
-                self._waiting[me] = deadline
-                self._advance_if_all_waiting()
-                if me in self._waiting:
-                    self._cond.wait()
-                self._waiting.pop(me, None)
+            if predicate():
+                return True
+            if self._now >= deadline:
+                return False
+            record = self._by_thread.get(me)
+            if record is None:
+                return self._wait_outside(me, predicate, deadline)
+            record.predicate, record.deadline, record.waiting = predicate, deadline, True
+            self._runner = None
+            self._dispatch()
+            while self._runner is not record:
+                record.cond.wait()
+            if record.result is None:
+                return predicate()
+            return record.result
 
     def notify(self) -> None:
-        with self._cond:
-            self._wake_all()
+        with self._lock:
+            self._cond.notify_all()
+            if self._runner is None:
+                self._dispatch()
 
     @contextmanager
     def participant(self) -> Iterator[None]:
         me = threading.get_ident()
-        with self._cond:
-            self._participants[me] = self._participants.get(me, 0) + 1
+        with self._lock:
+            record = self._by_thread.get(me)
+            if record is None:
+                record = self._register()
+                self._by_thread[me] = record
+                self._await_turn(record)
+            record.depth += 1
         try:
             yield
         finally:
-            with self._cond:
-                depth = self._participants.pop(me) - 1
-                if depth:
-                    self._participants[me] = depth
-                self._advance_if_all_waiting()
+            with self._lock:
+                record.depth -= 1
+                if not record.depth:
+                    self._retire(me, record)
 
     def start_thread(self, target: Callable[[], None], name: str) -> threading.Thread:
-        registered = threading.Event()
+        """Start ``target`` as a participant. It is registered now, by the caller, so
+        its rank does not depend on when the OS starts it and time cannot pass its
+        first step; a participant caller hands it the turn at once and goes on when
+        the new thread first waits on the clock (as if the new thread were quick)."""
         finished = threading.Event()
+        me = threading.get_ident()
+        with self._lock:
+            record = self._register()
+            caller = self._by_thread.get(me)
+            hand_over = caller is not None and self._runner is caller
+            if hand_over:
+                caller.predicate, caller.deadline, caller.waiting = _always, math.inf, True
+                self._grant(record, True)
 
         def run() -> None:
+            ident = threading.get_ident()
+            with self._lock:
+                self._by_thread[ident] = record
+                record.depth = 1
+                while self._runner is not record:
+                    if self._runner is None:
+                        self._dispatch()
+                        continue
+                    record.cond.wait()
             try:
-                with self.participant():
-                    registered.set()
-                    target()
+                target()
             finally:
                 finished.set()
-                self.notify()
+                with self._lock:
+                    self._retire(ident, record)
 
         thread = threading.Thread(target=run, name=name, daemon=True)
         thread.finished = finished  # type: ignore[attr-defined]
         thread.start()
-        # The new thread must count as a participant before the caller goes on,
-        # or time could jump past the new thread's first step.
-        registered.wait()
+        with self._lock:
+            if hand_over:
+                while self._runner is not caller:
+                    caller.cond.wait()
+            elif self._runner is None:
+                self._dispatch()
         return thread
 
     def join(self, thread: threading.Thread, timeout: float | None = None) -> bool:
@@ -161,32 +228,95 @@ class VirtualClock:
             return self.wait_for(lambda: not thread.is_alive(), timeout)
         return self.wait_for(finished.is_set, timeout)
 
-    def _wake_all(self) -> None:
-        # Every waiter re-checks and re-registers, so nobody is counted as
-        # "waiting" while it has a reason to run.
-        self._waiting.clear()
-        self._cond.notify_all()
+    # -- the scheduler (all under self._lock) ----------------------------------------
+    def _register(self) -> _Participant:
+        record = _Participant(self._next_rank, self._lock)
+        self._next_rank += 1
+        self._order.append(record)
+        return record
 
-    def _advance_if_all_waiting(self) -> None:
-        if not self._waiting:
-            return
-        if any(p not in self._waiting for p in self._participants):
-            return
-        next_deadline = min(self._waiting.values())
-        if math.isinf(next_deadline):
-            return
-        if next_deadline > self._now:
-            self._now = next_deadline
-        self._wake_all()
+    def _await_turn(self, record: _Participant) -> None:
+        record.predicate, record.deadline, record.waiting = _always, math.inf, True
+        if self._runner is None:
+            self._dispatch()
+        while self._runner is not record:
+            record.cond.wait()
+
+    def _retire(self, me: int, record: _Participant) -> None:
+        self._by_thread.pop(me, None)
+        self._order.remove(record)
+        if self._runner is record:
+            self._runner = None
+        self._cond.notify_all()
+        if self._runner is None:
+            self._dispatch()
+
+    def _wait_outside(self, me: int, predicate: Callable[[], bool], deadline: float) -> bool:
+        """A thread that is no participant waits beside the schedule: woken on every
+        notify and every step of time, it never holds time back."""
+        try:
+            while True:
+                self._outside[me] = deadline
+                if self._runner is None:
+                    self._dispatch()
+                if predicate():
+                    return True
+                if self._now >= deadline:
+                    return False
+                self._cond.wait()
+        finally:
+            self._outside.pop(me, None)
+
+    def _dispatch(self) -> None:
+        """Hand the turn to the first waiting participant (by rank) whose predicate
+        holds or whose deadline has come; when none can go, move time to the next
+        deadline. Who runs next depends only on ranks, predicates and deadlines,
+        never on which thread the OS woke first."""
+        while True:
+            for record in self._order:
+                if not record.waiting:
+                    continue
+                try:
+                    ready = record.predicate()
+                except Exception:  # the waiter re-checks on its own thread and raises there
+                    self._grant(record, None)
+                    return
+                if ready:
+                    self._grant(record, True)
+                    return
+                if self._now >= record.deadline:
+                    self._grant(record, False)
+                    return
+            if not self._auto_advance or any(not r.waiting for r in self._order):
+                return
+            upcoming = [r.deadline for r in self._order]
+            upcoming += [d for d in self._outside.values() if d > self._now]
+            next_deadline = min(upcoming, default=math.inf)
+            if math.isinf(next_deadline):
+                return
+            self._now = max(self._now, next_deadline)
+            self._cond.notify_all()
+
+    def _grant(self, record: _Participant, result: bool | None) -> None:
+        record.waiting = False
+        record.result = result
+        record.predicate = _always
+        self._runner = record
+        record.cond.notify()
+
+
+def _never() -> bool:
+    return False
 
 
 class ManualClock(VirtualClock):
     """Time moves only through ``advance()``: for tests that step time by hand."""
 
-    def _advance_if_all_waiting(self) -> None:
-        return
+    _auto_advance = False
 
     def advance(self, seconds: float) -> None:
-        with self._cond:
+        with self._lock:
             self._now += seconds
-            self._wake_all()
+            self._cond.notify_all()
+            if self._runner is None:
+                self._dispatch()
