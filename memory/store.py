@@ -19,7 +19,6 @@ from __future__ import annotations
 import bisect
 import threading
 from collections import deque
-from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Protocol
 
 from memory.clock import Clock
@@ -28,13 +27,62 @@ DEFAULT_HISTORY_S = 60.0  # [s] how far back history() reaches, per name
 DEFAULT_MAX_ENTRIES = 1000  # per name: bounds the RAM a fast stream can take
 
 
-@dataclass(frozen=True)
-class Entry:
-    """One value as it was stored: its name, its time [s, on the memory's clock]."""
+class Deferred:
+    """A value made when it is first looked at, then kept.
 
-    name: str
-    timestamp: float  # [s]
-    value: Any
+    A simulated picture is a pure function of where the robot was and when; a
+    camera reading two frames a second puts thousands nobody looks at, so the
+    simulated camera puts a ``Deferred`` render and only the pictures somebody
+    reads are ever rendered. ``Entry.value`` resolves it, on whichever thread reads."""
+
+    __slots__ = ("_make", "_value", "_lock")
+
+    def __init__(self, make: Callable[[], Any]) -> None:
+        self._make: Callable[[], Any] | None = make
+        self._value: Any = None
+        self._lock = threading.Lock()
+
+    @property
+    def resolved(self) -> bool:
+        return self._make is None
+
+    def resolve(self) -> Any:
+        with self._lock:
+            if self._make is not None:
+                self._value = self._make()
+                self._make = None
+            return self._value
+
+
+class Entry:
+    """One value as it was stored: its name, its time [s, on the memory's clock].
+    Immutable; a ``Deferred`` value is made on the first read of ``value``."""
+
+    __slots__ = ("name", "timestamp", "_value")
+
+    def __init__(self, name: str, timestamp: float, value: Any) -> None:
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "timestamp", timestamp)
+        object.__setattr__(self, "_value", value)
+
+    @property
+    def value(self) -> Any:
+        value = self._value
+        return value.resolve() if isinstance(value, Deferred) else value
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        raise AttributeError(f"an Entry is immutable (tried to set {key})")
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Entry):
+            return NotImplemented
+        return (self.name, self.timestamp, self.value) == (other.name, other.timestamp, other.value)
+
+    def __hash__(self) -> int:
+        return hash((self.name, self.timestamp))
+
+    def __repr__(self) -> str:
+        return f"Entry(name={self.name!r}, timestamp={self.timestamp!r}, value={self._value!r})"
 
 
 class EntrySink(Protocol):

@@ -39,9 +39,12 @@ class CameraReader:
         return self
 
     def _run(self) -> None:
+        # A camera that can defer its picture (the simulator's) puts it unrendered:
+        # only the frames somebody looks at are ever made.
+        read = getattr(self.camera, "read_deferred", None) or self.camera.read
         while not self._stop.is_set():
             try:
-                timestamp, image = self.camera.read()
+                timestamp, image = read()
             except CameraError as exc:
                 self.errors += 1
                 age = self.memory.age(names.CAMERA_FRAME)

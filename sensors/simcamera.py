@@ -13,6 +13,7 @@ import threading
 import numpy as np
 
 from memory.clock import Clock
+from memory.store import Deferred
 from sensors.camera import CameraError
 
 
@@ -22,20 +23,29 @@ class SimulatedCamera:
     ``body_world`` is any object with ``true_pose`` (x_mm, y_mm, theta_deg) and,
     optionally, ``speed_mm_s`` (the forward speed, for motion blur). ``seed`` starts
     the camera's own noise sequence, so two runs with the same seed see the same
-    noise. ``frame_period_s``, if given, makes ``read()`` wait on the clock for the
+    noise (frame ``k``'s noise comes from ``(seed, k)``, so it does not depend on
+    which frames were rendered before). ``frame_period_s``, if given, makes ``read()`` wait on the clock for the
     next frame time like a real webcam (30 fps is 1/30)."""
 
     def __init__(self, renderer, body_world, clock: Clock, seed: int = 0, frame_period_s: float | None = None) -> None:
         self._renderer = renderer
         self._body = body_world
         self._clock = clock
-        self._rng = np.random.default_rng(seed)
+        self._seed = int(seed) & 0xFFFFFFFF
+        self._frames = 0
         self._period_s = frame_period_s
         self._next_frame_s: float | None = None
         self._lock = threading.Lock()
         self._closed = False
 
     def read(self) -> tuple[float, np.ndarray]:
+        stamp, picture = self.read_deferred()
+        return stamp, picture.resolve()
+
+    def read_deferred(self) -> tuple[float, Deferred]:
+        """Take the frame now (the pose, the speed, the time) and render it when it
+        is first looked at: the same picture as ``read()``, for a fraction of the
+        cost when most frames are never looked at."""
         if self._closed:
             raise CameraError("simulated camera: read after close; open a new SimulatedCamera")
         if self._period_s:
@@ -43,14 +53,19 @@ class SimulatedCamera:
             if self._next_frame_s is not None and now < self._next_frame_s:
                 self._clock.sleep(self._next_frame_s - now)
             self._next_frame_s = max(self._clock.now(), self._next_frame_s or 0.0) + self._period_s
-        with self._lock:
-            pose = tuple(float(v) for v in self._body.true_pose)
-            speed = float(getattr(self._body, "speed_mm_s", 0.0) or 0.0)
-            if len(pose) != 3 or not all(math.isfinite(v) for v in pose):
-                raise CameraError(f"simulated camera: the body world's true pose {pose!r} is not (x_mm, y_mm, theta_deg)")
-            stamp = self._clock.now()
-            image = self._renderer.render(pose, stamp, speed, rng=self._rng)
-        return stamp, image
+        pose = tuple(float(v) for v in self._body.true_pose)
+        speed = float(getattr(self._body, "speed_mm_s", 0.0) or 0.0)
+        if len(pose) != 3 or not all(math.isfinite(v) for v in pose):
+            raise CameraError(f"simulated camera: the body world's true pose {pose!r} is not (x_mm, y_mm, theta_deg)")
+        stamp = self._clock.now()
+        frame = self._frames
+        self._frames += 1
+
+        def render() -> np.ndarray:
+            with self._lock:  # one renderer, its scratch buffers shared
+                return self._renderer.render(pose, stamp, speed, rng=np.random.default_rng([self._seed, frame]))
+
+        return stamp, Deferred(render)
 
     def close(self) -> None:
         self._closed = True
