@@ -173,6 +173,11 @@ class SimBody:
         self._obstacle_centres = np.array([p.mean(axis=0) for p in self._obstacle_polygons]).reshape(-1, 2)
         self._obstacle_radii = np.array([np.linalg.norm(p - p.mean(axis=0), axis=1).max()
                                          for p in self._obstacle_polygons])
+        self._people_block = any(p.height_mm > 0 for p in world.people)
+        self._people_echo = any(p.height_mm >= sonar.height_mm for p in world.people)
+        self._ray_offsets = sonar.ray_offsets_rad()
+        self._echo_cache: dict[tuple, tuple] = {}  # sonar poses -> (true pose, noise-free ranges)
+        self._centre_ahead_mm = (footprint.front_mm - footprint.rear_mm) / 2.0
         self.truth_log: list[tuple[float, float, float, float]] | None = [] if record_truth else None
         if self.collides(self._pose):
             raise SimError(f"start pose {self._pose} collides with the world {world.name!r}; choose a free place")
@@ -233,15 +238,25 @@ class SimBody:
         if not sonar_poses:
             return []
         pose, t_s = self.true_pose, self.time_s
-        sonars = np.asarray(sonar_poses, dtype=float).reshape(-1, 3)
-        origins = transform_points(sonars[:, :2], pose)
-        headings = np.radians(pose[2] + sonars[:, 2])
-        offsets = self.sonar.ray_offsets_rad()
-        ray_origins = np.repeat(origins, len(offsets), axis=0)
-        ray_angles = (headings[:, None] + offsets[None, :]).reshape(-1)
-        segments = np.vstack([self._static_echoing, self._people_segments(t_s, self.sonar.height_mm)])
-        hits = ray_distances(ray_origins, ray_angles, segments, self.sonar.max_range_mm)
-        nearest = hits.reshape(len(sonars), len(offsets)).min(axis=1)
+        key = tuple(tuple(p) for p in sonar_poses)
+        cached = self._echo_cache.get(key)
+        if cached is not None and cached[0] == pose and not self._people_echo:
+            nearest = cached[1]  # standing still: the same echoes, fresh noise
+        else:
+            sonars = np.asarray(sonar_poses, dtype=float).reshape(-1, 3)
+            origins = transform_points(sonars[:, :2], pose)
+            headings = np.radians(pose[2] + sonars[:, 2])
+            offsets = self._ray_offsets
+            ray_origins = np.repeat(origins, len(offsets), axis=0)
+            ray_angles = (headings[:, None] + offsets[None, :]).reshape(-1)
+            segments = self._static_echoing
+            if self._people_echo:
+                segments = np.vstack([segments, self._people_segments(t_s, self.sonar.height_mm)])
+            hits = ray_distances(ray_origins, ray_angles, segments, self.sonar.max_range_mm)
+            nearest = hits.reshape(len(sonars), len(offsets)).min(axis=1)
+            if len(self._echo_cache) > 16:
+                self._echo_cache.clear()
+            self._echo_cache[key] = (pose, nearest)
         with self._lock:
             noise = self._rng.normal(0.0, self.sonar.range_sigma_mm, len(nearest)) if self.sonar.range_sigma_mm else 0.0
         heard = np.where(nearest >= self.sonar.max_range_mm, self.sonar.max_range_mm,
@@ -290,6 +305,8 @@ class SimBody:
                    for i in np.flatnonzero(obstacle_gaps <= reach))
 
     def _collides_moving(self, before: Sequence[float], after: Sequence[float], t_s: float) -> bool:
+        if not self._people_block and self._inside_free_circle(after):
+            return False  # the common physics step: nothing static near, nobody about
         polygon = self.footprint.polygon(after)
         if self._hits_static(polygon):
             return True
@@ -300,6 +317,16 @@ class SimBody:
             convex_polygons_overlap(polygon, p) and not convex_polygons_overlap(here, p)
             for p in self._people_polygons(t_s)
         )
+
+    def _inside_free_circle(self, pose: Sequence[float]) -> bool:
+        """Whether the footprint's centre (the mean of its corners) at ``pose`` lies
+        in the circle ``_hits_static`` last found clear of everything static."""
+        known_free = self._free_circle
+        if known_free is None:
+            return False
+        heading = math.radians(pose[2])
+        centre = (pose[0] + self._centre_ahead_mm * math.cos(heading), pose[1] + self._centre_ahead_mm * math.sin(heading))
+        return math.dist(centre, known_free[0]) < known_free[1]
 
     def _people_polygons(self, t_s: float) -> list[np.ndarray]:
         return [np.asarray(p.polygon_at(t_s)) for p in self.world.people if p.height_mm > 0]
