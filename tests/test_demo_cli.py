@@ -30,3 +30,17 @@ def test_benchmark_navigation_end_to_end(tmp_path):
     trails = sorted((out / "trails").glob("*.png"))
     assert len(trails) == 16 and cv2.imread(str(trails[0])) is not None
     assert (out / "dataset" / "truth.csv").exists()
+    assert "Scoreboard" in result.output and "median shortest path" in result.output
+    assert [row["method"] for row in summary["scoreboard"]] == ["pose-map", "value-iteration", "random", "oracle"]
+    assert all(n is not None and n > 0 for n in summary["shortest_actions"].values())
+    assert "training (random wander)" not in result.output  # no progress bars off a terminal
+
+    # the processed model again, without training or processing
+    again = CliRunner().invoke(benchmark, [
+        "navigation", "--config", str(config), "--runs", "1", "--out", str(tmp_path / "again"),
+        "--model", str(out / "model"), "--planner", "random", "--planner", "oracle",
+    ], catch_exceptions=False)
+    assert again.exit_code == 0, again.output
+    assert "trained:" not in again.output and "processed:" not in again.output
+    rerun = json.loads((tmp_path / "again" / "results.json").read_text())
+    assert rerun["model"] == str(out / "model") and len(rerun["runs"]) == 8
