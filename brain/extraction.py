@@ -308,3 +308,11 @@ def _check(pictures: Sequence[_Picture], described: Sequence[_Described]) -> tup
                 reference, reference_where = outcome.size, str(picture.path)
             kept.append(picture.index)
     return kept, problems
+
+
+def default_cache_dir(beside: Path) -> Path:
+    """The feature cache used unless --cache or --no-cache says otherwise: one
+    ``features-cache`` folder beside the model or dataset folder. Entries are keyed
+    by the picture's bytes and the settings, so models and datasets side by side
+    share it safely."""
+    return Path(beside).resolve().parent / "features-cache"

@@ -281,3 +281,19 @@ def test_the_daemon_refuses_a_goal_picture_of_another_size_naming_both(small_mod
     assert command.reply["ok"] is False
     assert command.reply["error"].startswith(f"{goal}: the goal picture is 600 x 480 px but the model "
                                              f"{small_model} was learnt from 64 x 48 px pictures")
+
+
+def test_the_feature_cache_is_on_by_default_beside_the_model(tmp_path):
+    record_walk(tmp_path / "data" / "day", 12, seed=3)
+    model_folder = tmp_path / "models" / "first"
+    result = CliRunner().invoke(process, [str(tmp_path / "data" / "day"), "-o", str(model_folder),
+                                          "--clusters", "4", "--workers", "1", "--no-pose-map"])
+    assert result.exit_code == 0, result.output
+    cache = tmp_path / "models" / "features-cache"
+    assert cache.is_dir() and any(cache.rglob("*"))
+
+    other = tmp_path / "elsewhere" / "second"
+    result = CliRunner().invoke(process, [str(tmp_path / "data" / "day"), "-o", str(other), "--clusters", "4",
+                                          "--workers", "1", "--no-pose-map", "--no-cache"])
+    assert result.exit_code == 0, result.output
+    assert not (tmp_path / "elsewhere" / "features-cache").exists()

@@ -28,7 +28,7 @@ import click
 import cv2
 import numpy as np
 
-from brain.extraction import FeatureExtractor
+from brain.extraction import FeatureExtractor, default_cache_dir
 from brain.learning.errors import LearningError
 from brain.learning.evaluation import adjusted_rand_index, purity, weighted_success_rate, worst_clusters
 from brain.learning.phog import PhogSettings
@@ -47,7 +47,8 @@ def _extraction_options(command):
     """--cache, --workers and --on-bad: how the labelled pictures are described."""
     for option in reversed([
         click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-                     help="Feature cache folder [default: none]."),
+                     help="Feature cache folder [default: features-cache beside the dataset]."),
+        click.option("--no-cache", is_flag=True, help="Describe every picture again; read and write no cache."),
         click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True,
                      help="Feature extraction processes."),
         click.option("--on-bad", type=click.Choice(["stop", "skip"]), default="stop", show_default=True,
@@ -79,7 +80,7 @@ def evaluate() -> None:
 @click.option("--all-pictures", is_flag=True, help="Dataset SOURCE: cluster every picture of the log, not only the labelled ones.")
 @_extraction_options
 def clusters(source, labels_path, output, worst, per_row, method, n_clusters, pca, seed, all_pictures,
-             cache_dir, workers, on_bad) -> None:
+             cache_dir, no_cache, workers, on_bad) -> None:
     """Weighted success rate, purity and ARI of SOURCE's states against labelled places."""
     is_dataset = (source / LOG_FILE).is_file()
     if labels_path is None:
@@ -90,6 +91,7 @@ def clusters(source, labels_path, output, worst, per_row, method, n_clusters, pc
     if not labels:
         raise LearningError(f"{labels_path}: no labelled pictures; label some pictures first")
     label_root = labels_path.parent
+    cache_dir = None if no_cache else (cache_dir or default_cache_dir(label_root))
     labelled_paths = [label_root / picture for picture in labels]
     places = list(labels.values())
 
@@ -210,7 +212,7 @@ def _write_png(path: Path, image: np.ndarray) -> None:
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the precision-recall curve here (.png).")
 @_extraction_options
-def places(dataset, labels_path, output, cache_dir, workers, on_bad) -> None:
+def places(dataset, labels_path, output, cache_dir, no_cache, workers, on_bad) -> None:
     """Place recognition precision-recall on labelled places: every pair of
     labelled pictures ranked by appearance distance (the pose map's PHOG +
     thumbnail, and PHOG alone), a pair correct when both show the same place."""
@@ -218,6 +220,7 @@ def places(dataset, labels_path, output, cache_dir, workers, on_bad) -> None:
     from brain.learning.place_recognition import AppearanceSettings
 
     labels_path = labels_path or dataset / LABELS_FILE
+    cache_dir = None if no_cache else (cache_dir or default_cache_dir(dataset))
     labels = read_labels(labels_path)
     if len(set(labels.values())) < 2:
         raise LearningError(f"{labels_path}: precision-recall needs pictures of at least two places")

@@ -18,6 +18,7 @@ from typing import Callable, Iterator
 
 import click
 
+from brain.extraction import default_cache_dir
 from brain.map_report import describe_pose_map
 from brain.learning.model_store import save_model, save_pose_model
 from brain.learning.states import METHODS
@@ -55,14 +56,16 @@ def _cluster_count(value: str) -> int | None:
               help="A bad row or picture stops processing, or is reported and left out.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Clustering seed.")
 @click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=None, help="Feature cache folder [default: none].")
+              default=None, help="Feature cache folder [default: features-cache beside the model folder].")
+@click.option("--no-cache", is_flag=True, help="Describe every picture again; read and write no cache.")
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True,
               help="Feature extraction processes.")
 @click.option("--pose-map/--no-pose-map", default=True, show_default=True,
               help="Also build the pose map (vision + odometry) the default navigator uses.")
 def process(datasets, model_folder, method, clusters, pca, area_m2, step_mm, on_bad, seed,
-            cache_dir, workers, pose_map) -> None:
+            cache_dir, no_cache, workers, pose_map) -> None:
     """Learn a model (states + transition counts) from DATASET folders."""
+    cache_dir = None if no_cache else (cache_dir or default_cache_dir(model_folder))
     clock = RealClock()
     started_s = clock.now()
     options = ProcessOptions(method=method, clusters=_cluster_count(clusters), pca=pca,
