@@ -144,7 +144,7 @@ class Brain:
                         behaviour.stop(reason)
                 return  # wait for the picture before the action
             pose = self.memory.latest(names.ROBOT_POSE)
-            pending = self.recorder.begin(frame.value, frame.timestamp, pose.value if pose else (0.0, 0.0, 0.0))
+            pending = self.recorder.begin(frame.deferred_value, frame.timestamp, pose.value if pose else (0.0, 0.0, 0.0))
         self.running = RunningAction(chosen, self.clock.now(), pending)
         self.memory.put(names.BODY_MOTION, chosen)
         self.body.start_action(chosen.distance_mm, chosen.rotation_deg, chosen.timeout_s)

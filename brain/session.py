@@ -253,7 +253,7 @@ class RobotSession:
     def _open_recorder(self, dataset: str | Path | None) -> DatasetWriter:
         if self.recorder is not None:
             self.recorder.close()
-        self.recorder = DatasetWriter(dataset or self.config.training.dataset)
+        self.recorder = DatasetWriter(dataset or self.config.training.dataset, write_behind=True)
         self.memory.put(names.DATASET_SIZE, len(self.recorder))
         return self.recorder
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import csv
 import logging
 import os
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -26,6 +27,7 @@ from typing import Sequence
 import cv2
 import numpy as np
 
+from memory.store import Deferred
 from memory.dataset_format import (LEGACY_LOG_COLUMNS, LOG_COLUMNS, LOG_FILE, PICTURES_DIR, WRITTEN_OUTCOMES,
                                    DatasetError, Record, columns_of_header, fields_of, parse_row, split_lines)
 
@@ -54,9 +56,14 @@ class LogState:
 
 class DatasetWriter:
     """Appends records to a dataset folder, creating it if needed; ``session`` is
-    this writer's session number, ``repairs`` what opening the log fixed."""
+    this writer's session number, ``repairs`` what opening the log fixed.
 
-    def __init__(self, folder: str | os.PathLike, image_ext: str = "png") -> None:
+    ``write_behind``: pictures are made (a ``Deferred`` is resolved) and encoded on
+    a writer thread while the robot acts; ``finish`` waits for the picture before
+    it writes the row, so the picture is still on disk before its row. The
+    simulator's pictures then render and compress on the second core."""
+
+    def __init__(self, folder: str | os.PathLike, image_ext: str = "png", write_behind: bool = False) -> None:
         self.folder = Path(folder)
         self.image_ext = image_ext.lstrip(".")
         try:
@@ -74,6 +81,8 @@ class DatasetWriter:
         new_file = not self._log_path.exists() or self._log_path.stat().st_size == 0
         self._log = open(self._log_path, "a", newline="", encoding="utf-8")
         self._csv = csv.writer(self._log)
+        self._pictures = ThreadPoolExecutor(1, thread_name_prefix="dataset-pictures") if write_behind else None
+        self._writing: dict[int, Future] = {}  # seq -> its picture being written
         if new_file:
             self._csv.writerow(LOG_COLUMNS)
             self._sync()
@@ -83,22 +92,27 @@ class DatasetWriter:
         return self._rows
 
     def begin(
-        self, image_bgr: np.ndarray, timestamp_s: float, odom_pose: Sequence[float]
+        self, image_bgr: np.ndarray | Deferred, timestamp_s: float, odom_pose: Sequence[float]
     ) -> PendingRecord:
+        """Write the picture (an image, or a ``Deferred`` that makes one) and return
+        the record waiting for its action's end."""
         seq = self._next_seq
         self._next_seq += 1
         picture = f"{PICTURES_DIR}/{seq:06d}.{self.image_ext}"
         path = self.folder / picture
-        tmp = path.with_name(path.name + ".tmp." + self.image_ext)
-        if not cv2.imwrite(str(tmp), image_bgr):
-            raise DatasetError(f"{path}: cannot write the picture (disk full or unwritable folder?)")
-        os.replace(tmp, path)
+        if self._pictures is None:
+            _write_picture(image_bgr, path, self.image_ext)
+        else:
+            self._writing[seq] = self._pictures.submit(_write_picture, image_bgr, path, self.image_ext)
         x, y, theta = (float(v) for v in odom_pose)
         return PendingRecord(seq, float(timestamp_s), picture, (x, y, theta))
 
     def finish(self, pending: PendingRecord, action: str, outcome: str) -> Record:
         if not action or any(c in action for c in ",\n\r"):
             raise DatasetError(f"{self._log_path}: action name {action!r} must be non-empty, without commas or newlines")
+        writing = self._writing.pop(pending.seq, None)
+        if writing is not None:
+            writing.result()  # the picture first, then its row
         x, y, theta = pending.odom_pose
         row = [
             pending.seq,
@@ -125,6 +139,11 @@ class DatasetWriter:
         os.fsync(self._log.fileno())
 
     def close(self) -> None:
+        """Flush the log; pictures still being written are finished first (their
+        rows were never written: a picture without a row, as after a kill)."""
+        if self._pictures is not None:
+            self._pictures.shutdown(wait=True)
+            self._writing.clear()
         if not self._log.closed:
             self._sync()
             self._log.close()
@@ -134,6 +153,14 @@ class DatasetWriter:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _write_picture(image_bgr: np.ndarray | Deferred, path: Path, image_ext: str) -> None:
+    image = image_bgr.resolve() if isinstance(image_bgr, Deferred) else image_bgr
+    tmp = path.with_name(path.name + ".tmp." + image_ext)
+    if not cv2.imwrite(str(tmp), image):
+        raise DatasetError(f"{path}: cannot write the picture (disk full or unwritable folder?)")
+    os.replace(tmp, path)
 
 
 def prepare_log(log_path: Path, repairs: list[str]) -> LogState:

@@ -70,6 +70,12 @@ class Entry:
         value = self._value
         return value.resolve() if isinstance(value, Deferred) else value
 
+    @property
+    def deferred_value(self) -> Any:
+        """The value as it was put: a ``Deferred`` still unmade stays so (for a
+        consumer that makes it elsewhere, off the thread that reads the entry)."""
+        return self._value
+
     def __setattr__(self, key: str, value: Any) -> None:
         raise AttributeError(f"an Entry is immutable (tried to set {key})")
 
