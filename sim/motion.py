@@ -36,6 +36,7 @@ from sim.geometry import (
 from sim.world import Face, World
 
 SONAR_MAX_RANGE_MM = 5000.0  # the Pioneer's sonar reports nothing beyond this
+NEAR_SLACK_MM = 100.0  # [mm] static geometry near the body is gathered for steps this far about
 
 
 @dataclass(frozen=True)
@@ -170,6 +171,7 @@ class SimBody:
         self._obstacle_polygons = [np.asarray(o.polygon, dtype=float) for o in world.obstacles if o.height_mm > 0]
         # Broad phase: only geometry within reach of the body gets the exact tests.
         self._free_circle: tuple[np.ndarray, float] | None = None
+        self._near_static: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # (centre, walls, obstacle indices)
         self._obstacle_centres = np.array([p.mean(axis=0) for p in self._obstacle_polygons]).reshape(-1, 2)
         self._obstacle_radii = np.array([np.linalg.norm(p - p.mean(axis=0), axis=1).max()
                                          for p in self._obstacle_polygons])
@@ -290,19 +292,25 @@ class SimBody:
         if known_free is not None and math.dist(centre, known_free[0]) < known_free[1]:
             return False
         reach = self.footprint.reach_mm * 1.01
-        wall_gaps = segment_distances(centre, self._static_blocking)
-        obstacle_gaps = np.linalg.norm(self._obstacle_centres - centre, axis=1) - self._obstacle_radii
-        clearance = min(wall_gaps.min(initial=math.inf), obstacle_gaps.min(initial=math.inf)) - reach
-        if clearance > 0:
-            # Nothing static within ``clearance`` of this body: the physics steps
-            # that follow skip the exact tests until the body leaves the circle.
-            self._free_circle = (centre, clearance)
-            return False
-        near = wall_gaps <= reach
-        if near.any() and polygon_overlaps_segments(polygon, self._static_blocking[near]):
+        near = self._near_static
+        if near is None or math.dist(centre, near[0]) > NEAR_SLACK_MM:
+            wall_gaps = segment_distances(centre, self._static_blocking)
+            obstacle_gaps = np.linalg.norm(self._obstacle_centres - centre, axis=1) - self._obstacle_radii
+            clearance = min(wall_gaps.min(initial=math.inf), obstacle_gaps.min(initial=math.inf)) - reach
+            if clearance > 0:
+                # Nothing static within ``clearance`` of this body: the physics steps
+                # that follow skip the exact tests until the body leaves the circle.
+                self._free_circle = (centre, clearance)
+                return False
+            # What lies within reach of any centre up to NEAR_SLACK_MM from here: the
+            # next steps test only that (nothing farther can touch the body).
+            near = (centre, self._static_blocking[wall_gaps <= reach + NEAR_SLACK_MM],
+                    np.flatnonzero(obstacle_gaps <= reach + NEAR_SLACK_MM))
+            self._near_static = near
+        _centre, walls, obstacles = near
+        if len(walls) and polygon_overlaps_segments(polygon, walls):
             return True
-        return any(points_in_convex_polygon(centre[None, :], self._obstacle_polygons[i])[0]
-                   for i in np.flatnonzero(obstacle_gaps <= reach))
+        return any(points_in_convex_polygon(centre[None, :], self._obstacle_polygons[i])[0] for i in obstacles)
 
     def _collides_moving(self, before: Sequence[float], after: Sequence[float], t_s: float) -> bool:
         if not self._people_block and self._inside_free_circle(after):
