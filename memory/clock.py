@@ -97,12 +97,13 @@ class RealClock:
 class _Participant:
     """One participant thread's place in the run order and what it waits for."""
 
-    __slots__ = ("order", "depth", "cond", "predicate", "deadline", "waiting", "result")
+    __slots__ = ("order", "depth", "gate", "predicate", "deadline", "waiting", "result")
 
-    def __init__(self, order: int, lock) -> None:
+    def __init__(self, order: int) -> None:
         self.order = order  # registration rank: among threads due at one instant, lower runs first
         self.depth = 0  # participant() nesting
-        self.cond = threading.Condition(lock)
+        self.gate = threading.Lock()  # held while the thread may not run; released to hand it the turn
+        self.gate.acquire()
         self.predicate: Callable[[], bool] = _always
         self.deadline = math.inf  # [s] of the clock
         self.waiting = True  # a new participant waits for its first turn
@@ -111,6 +112,10 @@ class _Participant:
 
 def _always() -> bool:
     return True
+
+
+def _never() -> bool:
+    return False
 
 
 class VirtualClock:
@@ -149,11 +154,10 @@ class VirtualClock:
             record.predicate, record.deadline, record.waiting = predicate, deadline, True
             self._runner = None
             self._dispatch()
-            while self._runner is not record:
-                record.cond.wait()
-            if record.result is None:
-                return predicate()
-            return record.result
+        record.gate.acquire()  # until the turn comes back
+        if record.result is None:
+            return predicate()
+        return bool(record.result)
 
     def notify(self) -> None:
         with self._lock:
@@ -166,17 +170,21 @@ class VirtualClock:
         me = threading.get_ident()
         with self._lock:
             record = self._by_thread.get(me)
-            if record is None:
+            fresh = record is None
+            if fresh:
                 record = self._register()
                 self._by_thread[me] = record
-                self._await_turn(record)
-            record.depth += 1
+                if self._runner is None:
+                    self._dispatch()
+        if fresh:
+            record.gate.acquire()  # our first turn
+        record.depth += 1
         try:
             yield
         finally:
-            with self._lock:
-                record.depth -= 1
-                if not record.depth:
+            record.depth -= 1
+            if not record.depth:
+                with self._lock:
                     self._retire(me, record)
 
     def start_thread(self, target: Callable[[], None], name: str) -> threading.Thread:
@@ -199,11 +207,7 @@ class VirtualClock:
             with self._lock:
                 self._by_thread[ident] = record
                 record.depth = 1
-                while self._runner is not record:
-                    if self._runner is None:
-                        self._dispatch()
-                        continue
-                    record.cond.wait()
+            record.gate.acquire()  # our first turn
             try:
                 target()
             finally:
@@ -214,12 +218,12 @@ class VirtualClock:
         thread = threading.Thread(target=run, name=name, daemon=True)
         thread.finished = finished  # type: ignore[attr-defined]
         thread.start()
-        with self._lock:
-            if hand_over:
-                while self._runner is not caller:
-                    caller.cond.wait()
-            elif self._runner is None:
-                self._dispatch()
+        if hand_over:
+            caller.gate.acquire()  # back when the new thread first waits
+        else:
+            with self._lock:
+                if self._runner is None:
+                    self._dispatch()
         return thread
 
     def join(self, thread: threading.Thread, timeout: float | None = None) -> bool:
@@ -230,21 +234,16 @@ class VirtualClock:
 
     # -- the scheduler (all under self._lock) ----------------------------------------
     def _register(self) -> _Participant:
-        record = _Participant(self._next_rank, self._lock)
+        record = _Participant(self._next_rank)
         self._next_rank += 1
         self._order.append(record)
         return record
 
-    def _await_turn(self, record: _Participant) -> None:
-        record.predicate, record.deadline, record.waiting = _always, math.inf, True
-        if self._runner is None:
-            self._dispatch()
-        while self._runner is not record:
-            record.cond.wait()
-
     def _retire(self, me: int, record: _Participant) -> None:
-        self._by_thread.pop(me, None)
-        self._order.remove(record)
+        if self._by_thread.get(me) is record:
+            del self._by_thread[me]
+        if record in self._order:
+            self._order.remove(record)
         if self._runner is record:
             self._runner = None
         self._cond.notify_all()
@@ -295,18 +294,15 @@ class VirtualClock:
             if math.isinf(next_deadline):
                 return
             self._now = max(self._now, next_deadline)
-            self._cond.notify_all()
+            if self._outside:
+                self._cond.notify_all()
 
     def _grant(self, record: _Participant, result: bool | None) -> None:
         record.waiting = False
         record.result = result
         record.predicate = _always
         self._runner = record
-        record.cond.notify()
-
-
-def _never() -> bool:
-    return False
+        record.gate.release()
 
 
 class ManualClock(VirtualClock):
