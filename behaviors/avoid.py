@@ -7,11 +7,19 @@ outcome becomes "obstacle") and runs the back-off, recorded as an action of its
 own named "obstacle". A body with its own obstacle reflex may end the move first
 (outcome "obstacle"), and a move may stall against something unseen (outcome
 "stalled"): either way the same back-off follows.
+
+Given the robot's ``shape`` (footprint and sonar ring), the back-off is never
+driven into what the sonar hears behind: it is shortened to the longest of
+4/4, 3/4, 2/4 or 1/4 of ``backoff_mm`` whose sweep is clear, and left out when
+none is (backing a rear corner further into a wall only stalls again; a robot
+that stopped in a pocket between something behind it and the wall ahead would
+otherwise back into the pocket after every step out of it).
 """
 
 from __future__ import annotations
 
 from behaviors.base import PRIORITY_AVOID, ActionResult, Behaviour, MotionRequest, Status
+from behaviors.escape import BodyShape, echo_points, sweep_is_clear
 from memory import names
 from memory.store import Memory
 
@@ -21,13 +29,15 @@ FRONT_SONARS = (2, 3, 4, 5)
 
 class AvoidObstacles(Behaviour):
     def __init__(self, memory: Memory, range_mm: float, backoff_mm: float, timeout_s: float,
-                 front_sonars=FRONT_SONARS) -> None:
+                 front_sonars=FRONT_SONARS, shape: BodyShape | None = None) -> None:
         super().__init__("avoid")
         self.memory = memory
         self.range_mm = range_mm
         self.backoff_mm = backoff_mm
         self.timeout_s = timeout_s
         self.front_sonars = tuple(front_sonars)
+        self.shape = shape
+        self.shortened = 0  # back-offs shortened or left out for what the sonar heard behind
         self._handled_result_id = 0
         self.state = "watching"
 
@@ -54,13 +64,33 @@ class AvoidObstacles(Behaviour):
     def update(self) -> Status:
         if self.request is None:
             trigger = self._needs_backoff()
-            if trigger:
+            distance_mm = self._backoff_mm() if trigger else 0.0
+            if trigger and distance_mm > 0:
                 self.state = f"backing off ({trigger})"
-                self.request = MotionRequest("obstacle", -self.backoff_mm, 0.0, PRIORITY_AVOID,
+                self.request = MotionRequest("obstacle", -distance_mm, 0.0, PRIORITY_AVOID,
                                              self.name, self.timeout_s)
+            elif trigger:
+                self.state = f"not backing off ({trigger}): something behind"
             else:
                 self.state = "watching"
         return Status.RUNNING
+
+    def _backoff_mm(self) -> float:
+        """How far [mm] the back-off may reverse: ``backoff_mm`` or less (see above)."""
+        if self.shape is None or not self.shape.sonar_poses:
+            return self.backoff_mm
+        sonar = self.memory.latest(names.ROBOT_SONAR)
+        if sonar is None:
+            return self.backoff_mm
+        points = echo_points(sonar.value, self.shape)
+        for quarters in (4, 3, 2, 1):
+            distance_mm = self.backoff_mm * quarters / 4.0
+            if sweep_is_clear(points, self.shape, distance_mm=-distance_mm):
+                if quarters < 4:
+                    self.shortened += 1
+                return distance_mm
+        self.shortened += 1
+        return 0.0
 
     def on_result(self, result: ActionResult) -> None:
         if self.request is not None and result.request.request_id == self.request.request_id:

@@ -1,18 +1,36 @@
-"""Automatic training: random actions (thesis 4.3.1, "Data Gathering").
+"""Automatic training: the robot chooses its own actions (thesis 4.3.1, "Data Gathering").
 
-The robot picks move / turn left / turn right at random, never a left straight after
-a right or the other way round (that would only undo the last action). The picture
-before each action and the X-second and obstacle rules are the Brain's and the avoid
+Two strategies, a config choice (``training.explore``):
+
+* ``random``, the thesis's wander: move / turn left / turn right at random, never a
+  left straight after a right or the other way round (that would only undo the
+  last action);
+* ``frontier``: the first action towards the nearest pose not yet photographed,
+  by the robot's own odometry (``behaviors.frontier``), skipping actions the
+  sonar finds blocked; random when nothing new is in reach.
+
+Both escape a wedge (``behaviors.escape``): once ``escape_after`` outcomes in a row
+were blocked (0: never, the thesis as it was), the next action is one the sonar
+finds clear, not yet blocked in this wedge, even the turn back. The picture before
+each action and the X-second and obstacle rules are the Brain's and the avoid
 behaviour's job; this behaviour only chooses.
 """
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 
 from behaviors.base import ActionResult, ActionSet, Behaviour, Status
+from behaviors.escape import BLOCKED_OUTCOMES, BodyShape, WedgeWatch, clear_actions, least_blocked
+from behaviors.frontier import FrontierMap
+from memory import names
+
+log = logging.getLogger("behaviors.explore")
 
 OPPOSITE_TURNS = {"left": "right", "right": "left"}
+STRATEGIES = ("random", "frontier")
 
 
 def allowed_actions(names: list[str], last_action: str | None) -> list[str]:
@@ -21,26 +39,107 @@ def allowed_actions(names: list[str], last_action: str | None) -> list[str]:
 
 
 class Explore(Behaviour):
-    def __init__(self, actions: ActionSet, steps: int, seed: int, timeout_s: float) -> None:
+    def __init__(self, actions: ActionSet, steps: int, seed: int, timeout_s: float, memory=None,
+                 strategy: str = "random", escape_after: int = 0, shape: BodyShape | None = None,
+                 step_mm: float = 500.0, turn_deg: float = 90.0, memory_pictures: int = 400) -> None:
+        """``memory``: where the sonar and the odometry are read (the frontier
+        strategy and the escapes need it)."""
         super().__init__("explore")
+        if strategy not in STRATEGIES:
+            raise ValueError(f"exploration strategy must be one of {', '.join(STRATEGIES)}, not {strategy!r}")
+        if strategy == "frontier" and memory is None:
+            raise ValueError("the frontier strategy reads the odometry: give it the memory")
         self.actions = actions
         self.steps = steps
         self.timeout_s = timeout_s
+        self.memory = memory
+        self.strategy = strategy
+        self.shape = shape
         self.rng = np.random.default_rng(seed)
         self.done_steps = 0
         self.last_action: str | None = None
+        self.wedge = WedgeWatch(escape_after)
+        self._wedge_tries: dict[str, int] = {}  # action -> times blocked in the present wedge
+        self._escaping = False
+        self.map = FrontierMap(actions.steps, step_mm, turn_deg, memory_pictures=memory_pictures) if strategy == "frontier" else None
+        self._origin_set = False
+        self._start_pose = None  # odometry when the present request was chosen
+        self.random_fallbacks = 0  # frontier choices made at random: nothing unphotographed in reach
+
+    # -- reading the robot ---------------------------------------------------------
+    def _latest(self, name: str):
+        if self.memory is None:
+            return None
+        entry = self.memory.latest(name)
+        return None if entry is None else entry.value
+
+    def _clear(self) -> list[str]:
+        return clear_actions(self.actions.steps, self._latest(names.ROBOT_SONAR), self.shape)
+
+    # -- choosing --------------------------------------------------------------------
+    def _random_choice(self) -> str:
+        return str(self.rng.choice(allowed_actions(self.actions.names, self.last_action)))
+
+    def _escape_choice(self) -> str:
+        clear = self._clear() or self.actions.names
+        candidates = least_blocked(clear, self._wedge_tries)
+        if not self._escaping:
+            self._escaping = True
+            self.wedge.escapes += 1
+        return str(self.rng.choice(candidates))
+
+    def _frontier_choice(self, pose) -> str:
+        clear = self._clear()
+        for name in self.actions.names:
+            if name not in clear:
+                self.map.block(pose, name)
+        allowed = clear or self.actions.names
+        planned = self.map.plan(pose, allowed)
+        if planned is not None:
+            return planned[0]
+        self.random_fallbacks += 1
+        return str(self.rng.choice(allowed_actions(allowed, self.last_action) or allowed))
 
     def update(self) -> Status:
         if self.done_steps >= self.steps:
             self.reason = f"{self.done_steps} actions recorded"
             return Status.SUCCESS
         if self.request is None:
-            name = str(self.rng.choice(allowed_actions(self.actions.names, self.last_action)))
+            pose = self._latest(names.ROBOT_POSE)
+            if self.map is not None and pose is not None and not self._origin_set:
+                self.map.origin = tuple(float(v) for v in pose)
+                self._origin_set = True
+            self._start_pose = pose
+            if self.map is not None and pose is not None:
+                self.map.saw(pose)
+            if self.wedge.wedged:
+                name = self._escape_choice()
+            elif self.map is not None and pose is not None:
+                name = self._frontier_choice(pose)
+            else:
+                name = self._random_choice()
             self.request = self.actions.request(name, self.name, timeout_s=self.timeout_s)
         return Status.RUNNING
 
     def on_result(self, result: ActionResult) -> None:
+        self.wedge.saw(result.outcome)
+        if result.outcome in BLOCKED_OUTCOMES:
+            action = result.request.action
+            self._wedge_tries[action] = self._wedge_tries.get(action, 0) + 1
+        else:
+            self._wedge_tries.clear()
+            self._escaping = False
         if self.request is not None and result.request.request_id == self.request.request_id:
+            if self.map is not None and self._start_pose is not None and result.outcome in BLOCKED_OUTCOMES:
+                self.map.block(self._start_pose, result.request.action)
             self.request = None
             self.done_steps += 1
             self.last_action = result.request.action
+
+    def summary(self) -> dict:
+        """What the training behaviour did, for the training summary."""
+        summary = {"strategy": self.strategy, "actions": self.done_steps, **self.wedge.summary()}
+        if self.map is not None:
+            summary["lattice_poses_photographed"] = len(self.map.seen_ever)
+            summary["random_fallbacks"] = self.random_fallbacks
+        return summary

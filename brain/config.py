@@ -55,6 +55,8 @@ class TrainingConfig:
     obstacle_range_mm: float = 250.0  # a front sonar closer than this while moving forward stops the move
     dataset: str = "robot-brain-data/datasets/training"
     seed: int = 0
+    explore: str = "frontier"  # or "random": the thesis's random wander (behaviors/explore.py)
+    escape_after: int = 2  # blocked outcomes in a row before the wander escapes a wedge (0: never, the thesis)
 
 
 @dataclass(frozen=True)
@@ -126,6 +128,7 @@ _CHOICES = {
     "planner": ("value-iteration", "prioritized-sweeping", "policy-iteration", "random"),
     "navigator": ("pose-map", "clusters"),
     "action_selection": ("belief", "most-probable"),
+    "explore": ("random", "frontier"),
 }
 
 
@@ -145,7 +148,7 @@ def _check_value(key: str, value: Any, kind: type, where: str) -> Any:
             raise ConfigError(f"{where}: {key}: must be between 0 and 1, got {value!r}")
         if key.endswith("discount") and not 0.0 < value < 1.0:
             raise ConfigError(f"{where}: {key}: must be between 0 and 1 (exclusive), got {value!r}")
-        if key.endswith(("pca", "reconnect_attempts")) and value < 0:
+        if key.endswith(("pca", "reconnect_attempts", "escape_after")) and value < 0:
             raise ConfigError(f"{where}: {key}: must be >= 0, got {value!r}")
         return value
     if kind is str:

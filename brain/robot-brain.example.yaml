@@ -30,6 +30,8 @@ training:
   obstacle_range_mm: 250       # a front sonar nearer than this while moving forward stops the move
   dataset: robot-brain-data/datasets/training   # where training pictures and log.csv go (appended to)
   seed: 0                      # random action choice
+  explore: frontier            # frontier: towards poses not yet photographed (by odometry); random: the thesis's wander
+  escape_after: 2              # blocked outcomes in a row before the wander escapes the wedge; 0: never (the thesis)
 
 processing:
   method: neural-gas           # or kmeans

@@ -17,6 +17,7 @@ from typing import Callable
 
 from behaviors.avoid import AvoidObstacles
 from behaviors.base import ActionSet, Behaviour, Status
+from behaviors.escape import BodyShape
 from behaviors.explore import Explore
 from behaviors.navigate import NavigateToGoal
 from behaviors.teleop import Teleop
@@ -197,7 +198,8 @@ class RobotSession:
                                               config.camera.stale_after_s).start()
             self._closers.append(self.camera_reader.stop)
             self.avoid = AvoidObstacles(self.memory, config.training.obstacle_range_mm,
-                                        config.training.obstacle_backoff_mm, config.training.action_timeout_s)
+                                        config.training.obstacle_backoff_mm, config.training.action_timeout_s,
+                                        shape=self.body_shape())
             self.brain = Brain(self.clock, self.memory, BodyActions(controller, self.client, self.clock),
                                safety=[self.avoid], period_s=config.daemon.cycle_period_s,
                                settle_s=min(0.3, 0.5 / config.camera.fps),
@@ -237,9 +239,22 @@ class RobotSession:
         self.memory.put(names.DATASET_SIZE, len(self.recorder))
         return self.recorder
 
-    def start_training(self, steps: int, dataset: str | Path | None = None, seed: int | None = None) -> Explore:
+    def body_shape(self) -> BodyShape | None:
+        """The robot's footprint and sonar ring, from its parameters (what the
+        escapes and the frontier's sonar check test actions against)."""
+        params = self.client.params if self.client is not None else None
+        if params is None:
+            return None
+        return BodyShape(params.robot_length_front_mm, params.robot_length_rear_mm, params.robot_width_mm,
+                         tuple(tuple(p) for p in params.sonar_poses))
+
+    def start_training(self, steps: int, dataset: str | Path | None = None, seed: int | None = None,
+                       strategy: str | None = None) -> Explore:
         training = self.config.training
-        explore = Explore(self.actions, steps, training.seed if seed is None else seed, training.action_timeout_s)
+        explore = Explore(self.actions, steps, training.seed if seed is None else seed, training.action_timeout_s,
+                          memory=self.memory, strategy=training.explore if strategy is None else strategy,
+                          escape_after=training.escape_after, shape=self.body_shape(),
+                          step_mm=training.step_mm, turn_deg=training.turn_deg)
         self.brain.set_mode("training", [explore], recorder=self._open_recorder(dataset))
         return explore
 

@@ -1,0 +1,130 @@
+"""Getting unstuck: wedge detection and the sonar's guess of which action is free.
+
+A robot left alone must not fill its dataset with one wall. Two things wedge the
+thesis's random wander:
+
+* The Pioneer 2-DX is not round: its body reaches 210 mm ahead of the centre of
+  rotation, 301 mm behind it and 212 mm to each side, so a turn in place sweeps its
+  rear corners round a 368 mm circle (the front corners 299 mm). Standing closer
+  than that to a wall beside or behind it, a turn swings a corner into the wall and
+  stalls part-way (the turn away from a wall on the left is the one that stalls: it
+  swings the rear-left corner out). Backing off then pushes the same corner
+  further in and stalls too.
+* The wander never turns back straight after a turn, so after a stalled ``right``
+  only ``move`` or ``right`` again follow, and ``right`` stalls again.
+
+``WedgeWatch`` counts consecutive blocked outcomes (every action's, the enforced
+back-offs' too); once ``escape_after`` in a row were blocked the explorer picks an
+escape by ``clear_actions``: the sonar echoes put as points around the robot, and
+each action's sweep of the footprint tested against them. Every action is still
+logged as what it was, with how it ended.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+
+BLOCKED_OUTCOMES = ("stalled", "obstacle")
+SONAR_FAR_MM = 4900.0  # [mm] an echo at least this far is no echo (the Pioneer reports 5000)
+_SWEEP_DEG = 5.0  # [deg] the footprint is tested this often along a turn
+_SWEEP_MM = 50.0  # [mm] and along a drive
+
+
+@dataclass(frozen=True)
+class BodyShape:
+    """The footprint about the centre of rotation [mm] and the sonar ring
+    ((x_mm, y_mm, heading_deg) per sonar number, robot frame), as in ARIA's
+    parameter files. Defaults: the Pioneer 2-DX."""
+
+    front_mm: float = 210.0
+    rear_mm: float = 301.0
+    width_mm: float = 425.0
+    sonar_poses: tuple = field(default_factory=tuple)
+    margin_mm: float = 30.0  # [mm] sonar error and the beam's width: keep this much clear
+
+    @property
+    def turn_reach_mm(self) -> float:
+        """Radius [mm] of the circle a turn in place sweeps."""
+        return math.hypot(max(self.front_mm, self.rear_mm), self.width_mm / 2.0)
+
+
+def echo_points(ranges_mm: Mapping[int, float], shape: BodyShape) -> np.ndarray:
+    """(N, 2) robot-frame points [mm] where the sonars heard an echo."""
+    rows = []
+    for number, range_mm in ranges_mm.items():
+        if 0 <= number < len(shape.sonar_poses) and range_mm < SONAR_FAR_MM:
+            x, y, heading = shape.sonar_poses[number]
+            a = math.radians(heading)
+            rows.append((x + range_mm * math.cos(a), y + range_mm * math.sin(a)))
+    return np.array(rows, dtype=float).reshape(-1, 2)
+
+
+def _inside_body(points: np.ndarray, shape: BodyShape) -> bool:
+    m = shape.margin_mm
+    return bool(np.any((points[:, 0] <= shape.front_mm + m) & (points[:, 0] >= -shape.rear_mm - m)
+                       & (np.abs(points[:, 1]) <= shape.width_mm / 2.0 + m)))
+
+
+def sweep_is_clear(points: np.ndarray, shape: BodyShape, distance_mm: float = 0.0, rotation_deg: float = 0.0) -> bool:
+    """Whether the body, driven ``distance_mm`` (+ forward) or turned
+    ``rotation_deg`` (+ counter-clockwise) from here, keeps clear of every echo."""
+    if len(points) == 0:
+        return True
+    if rotation_deg:
+        n = max(1, math.ceil(abs(rotation_deg) / _SWEEP_DEG))
+        for k in range(1, n + 1):
+            a = -math.radians(rotation_deg * k / n)  # the echoes as the turned body sees them
+            c, s = math.cos(a), math.sin(a)
+            seen = np.column_stack([c * points[:, 0] - s * points[:, 1], s * points[:, 0] + c * points[:, 1]])
+            if _inside_body(seen, shape):
+                return False
+    if distance_mm:
+        n = max(1, math.ceil(abs(distance_mm) / _SWEEP_MM))
+        for k in range(1, n + 1):
+            if _inside_body(points - np.array([distance_mm * k / n, 0.0]), shape):
+                return False
+    return True
+
+
+def clear_actions(steps: Mapping[str, tuple[float, float]], ranges_mm: Mapping[int, float] | None,
+                  shape: BodyShape | None) -> list[str]:
+    """The action names (``steps``: name -> (distance_mm, rotation_deg)) whose
+    sweep the sonar finds clear; every name when there is no sonar to ask."""
+    if not ranges_mm or shape is None or not shape.sonar_poses:
+        return list(steps)
+    points = echo_points(ranges_mm, shape)
+    return [name for name, (distance, rotation) in steps.items() if sweep_is_clear(points, shape, distance, rotation)]
+
+
+class WedgeWatch:
+    """Consecutive blocked outcomes, the longest such run, and the escapes made."""
+
+    def __init__(self, escape_after: int) -> None:
+        self.escape_after = escape_after  # 0: never escape (the thesis's wander)
+        self.blocked_run = 0
+        self.longest_blocked_run = 0
+        self.escapes = 0
+
+    def saw(self, outcome: str) -> None:
+        if outcome in BLOCKED_OUTCOMES:
+            self.blocked_run += 1
+            self.longest_blocked_run = max(self.longest_blocked_run, self.blocked_run)
+        else:
+            self.blocked_run = 0
+
+    @property
+    def wedged(self) -> bool:
+        return self.escape_after > 0 and self.blocked_run >= self.escape_after
+
+    def summary(self) -> dict:
+        return {"escapes": self.escapes, "longest_blocked_run": self.longest_blocked_run}
+
+
+def least_blocked(names: Sequence[str], blocked_counts: Mapping[str, int]) -> list[str]:
+    """The names tried least often without success in the present wedge."""
+    fewest = min(blocked_counts.get(n, 0) for n in names)
+    return [n for n in names if blocked_counts.get(n, 0) == fewest]

@@ -1,0 +1,131 @@
+"""Clean training data: the wander escapes wedges, the frontier explorer covers,
+and the coverage measure itself. The simulator runs here through the kinematic
+test double (one thread, one virtual clock: the same run for the same seed)."""
+
+import numpy as np
+import pytest
+
+from behaviors.avoid import AvoidObstacles
+from behaviors.base import ActionSet
+from behaviors.escape import BodyShape, WedgeWatch, clear_actions, echo_points, sweep_is_clear
+from behaviors.frontier import FrontierMap
+from body.arcos.params import params_for
+from memory import names
+from memory.clock import VirtualClock
+from memory.store import Memory
+from sim.coverage import coverage, reachable_lattice
+from sim.motion import NO_NOISE, SimBody
+from sim.world import load_world
+from tests.kinematic_robot import train_kinematic
+
+DX = params_for("Pioneer", "p2dx")
+SHAPE = BodyShape(DX.robot_length_front_mm, DX.robot_length_rear_mm, DX.robot_width_mm,
+                  tuple(tuple(p) for p in DX.sonar_poses))
+
+
+def wall_on_the_left(gap_mm):
+    """Sonar ranges of a robot with a long wall ``gap_mm`` beside its centre, on
+    its left (+y), and nothing else in hearing."""
+    ranges = {}
+    for n, (x, y, heading) in enumerate(SHAPE.sonar_poses):
+        s = np.sin(np.radians(heading))
+        ranges[n] = (gap_mm - y) / s if s > 0.3 else 5000.0
+    return ranges
+
+
+def test_a_turn_next_to_a_wall_swings_the_rear_corner_into_it():
+    """The Pioneer 2-DX is not round (210 mm ahead, 301 behind, 212 each side):
+    a wall 340 mm to the left stops the turn to the right (the rear-left corner
+    sweeps 368 mm), not the turn to the left (the front-left corner: 299 mm)."""
+    assert SHAPE.turn_reach_mm == pytest.approx(368.4, abs=0.1)
+    points = echo_points(wall_on_the_left(340.0), SHAPE)
+    assert not sweep_is_clear(points, SHAPE, rotation_deg=-90.0)
+    assert sweep_is_clear(points, SHAPE, rotation_deg=90.0)
+    assert sweep_is_clear(points, SHAPE, distance_mm=500.0)
+    assert clear_actions(ActionSet.thesis().steps, wall_on_the_left(340.0), SHAPE) == ["move", "left"]
+    assert clear_actions(ActionSet.thesis().steps, wall_on_the_left(2000.0), SHAPE) == ["move", "left", "right"]
+    assert clear_actions(ActionSet.thesis().steps, None, SHAPE) == ["move", "left", "right"]
+
+
+def test_the_wedge_watch_counts_runs_and_says_when_to_escape():
+    watch = WedgeWatch(escape_after=2)
+    for outcome in ("stalled", "done", "obstacle", "stalled", "stalled", "done"):
+        watch.saw(outcome)
+        if outcome == "stalled" and watch.blocked_run == 2:
+            assert watch.wedged
+    assert watch.longest_blocked_run == 3 and watch.blocked_run == 0 and not watch.wedged
+    assert not WedgeWatch(escape_after=0).wedged
+
+
+def test_the_back_off_is_not_driven_into_what_the_rear_sonars_hear():
+    memory = Memory(VirtualClock())
+    avoid = AvoidObstacles(memory, 250.0, 300.0, 10.0, shape=SHAPE)
+    ahead_and_behind = {n: 5000.0 for n in range(16)}
+    memory.put(names.ROBOT_SONAR, ahead_and_behind)
+    assert avoid._backoff_mm() == 300.0
+    memory.put(names.ROBOT_SONAR, {**ahead_and_behind, 11: 300.0, 12: 300.0})  # a wall 550 mm behind the centre
+    assert avoid._backoff_mm() == pytest.approx(150.0) and avoid.shortened == 1
+    memory.put(names.ROBOT_SONAR, {**ahead_and_behind, 11: 20.0, 12: 20.0})
+    assert avoid._backoff_mm() == 0.0
+    assert AvoidObstacles(memory, 250.0, 300.0, 10.0)._backoff_mm() == 300.0  # no shape: the thesis's Y
+
+
+def test_the_thesis_wander_wedges_and_the_escape_gets_it_out():
+    """Seed 0 reproduces the issue: 22 blocked outcomes in a row against the west
+    wall (right turns stalling on the rear corner, back-offs stalling too); with
+    the escape no run of blocked outcomes is longer than 4 over 300 actions."""
+    thesis, _, _ = train_kinematic(steps=300, seed=0, strategy="random", escape_after=0)
+    assert thesis.wedge.longest_blocked_run >= 20 and thesis.wedge.escapes == 0
+    for seed in (0, 3):
+        explore, brain, _ = train_kinematic(steps=300, seed=seed, strategy="random", escape_after=2)
+        assert explore.done_steps == 300
+        assert explore.wedge.longest_blocked_run <= 4
+        assert explore.wedge.escapes >= 1
+        runs, run = [], 0
+        for result in brain.results:  # the counter agrees with what was logged
+            run = run + 1 if result.outcome in ("stalled", "obstacle") else 0
+            runs.append(run)
+        assert max(runs) == explore.wedge.longest_blocked_run
+
+
+def test_the_frontier_map_plans_towards_what_it_has_not_photographed():
+    steps = ActionSet.thesis().steps
+    lattice = FrontierMap(steps, 500.0, 90.0)
+    for pose in [(0, 0, 0), (0, 0, 90), (0, 0, 180)]:
+        lattice.saw(pose)
+    assert lattice.lattice_pose((480.0, -30.0, 85.0)) == (1, 0, 1)
+    action, goal = lattice.plan((0.0, 0.0, 180.0), steps)
+    assert goal == (-1, 0, 2) and action == "move"
+    lattice.block((0.0, 0.0, 180.0), "move")  # a wall there
+    action, goal = lattice.plan((0.0, 0.0, 180.0), steps)
+    assert action == "left" and goal == (0, 0, 3)
+    assert lattice.plan((0.0, 0.0, 180.0), ["right"])[0] == "right"
+
+
+def test_coverage_counts_the_reachable_lattice_and_when_it_was_photographed():
+    world = load_world("default")
+    body = SimBody(world, noise=NO_NOISE)
+    start = world.place("scenario1-start-a").pose
+    lattice = reachable_lattice(lambda pose: body.collides(pose, 0.0), start)
+    cells = {(round(x), round(y)) for x, y, _ in lattice.world_poses()}
+    assert len(cells) == 47  # the 7 x 7 grid of the 4 x 4 m arena but the two boxes' points
+    assert (2000, 2000) not in cells and (3000, 1000) not in cells and len(lattice.poses) == 180
+    pictures = [(500, 500, 0), (510, 490, 10), (500, 500, 90), (3500, 3500, -90)]
+    curve = coverage(lattice, pictures)
+    assert curve.photographed == 3 and curve.first_seen.max() == 3
+    assert curve.pictures_to_reach(2 / 180) == 3 and curve.pictures_to_reach(0.5) is None
+    assert curve.share_after(1) == pytest.approx(1 / 180)
+
+
+def test_the_frontier_explorer_covers_more_than_the_random_wander():
+    """Over the same 600 seeded actions in the default arena, by the simulator's
+    truth (which the explorer never reads: it plans on its own odometry)."""
+    world = load_world("default")
+    body = SimBody(world, noise=NO_NOISE)
+    lattice = reachable_lattice(lambda pose: body.collides(pose, 0.0), world.place("scenario1-start-a").pose)
+    shares = {}
+    for strategy in ("random", "frontier"):
+        explore, _, truth = train_kinematic(steps=600, seed=1, strategy=strategy, escape_after=2)
+        shares[strategy] = coverage(lattice, truth).share
+        assert explore.wedge.longest_blocked_run <= 4
+    assert shares["frontier"] > shares["random"] + 0.1, shares
