@@ -114,9 +114,14 @@ def _run_standalone(session, label: str, length: int | None, progress_of) -> Non
 @click.option("--steps", type=click.IntRange(min=1), default=100, show_default=True, help="Actions to record (auto).")
 @click.option("--dataset", type=click.Path(file_okay=False), default=None,
               help="Dataset folder to append to (default: the config's training.dataset).")
-def train(config_path, socket_path, standalone, auto, steps, dataset):
+@click.option("--explore", "strategy", type=click.Choice(["frontier", "random"]), default=None,
+              help="Standalone: frontier (towards poses not yet photographed) or random (the thesis's "
+                   "wander); default: the config's training.explore (frontier).")
+def train(config_path, socket_path, standalone, auto, steps, dataset, strategy):
     """Record a training dataset: a picture before every action."""
     config = load_config(config_path)
+    if strategy and not standalone:
+        raise click.UsageError("--explore needs --standalone; a daemon explores by its config's training.explore")
     if not standalone:
         request = {"command": "train", "mode": "auto" if auto else "manual", "steps": steps}
         if dataset:
@@ -125,16 +130,19 @@ def train(config_path, socket_path, standalone, auto, steps, dataset):
         click.echo(f"training started: {json.dumps(result)}")
         return
     from brain.session import RobotSession
+    from brain.training_report import summary_lines, training_summary
 
     _refuse_if_a_daemon_drives(config, socket_path)
     if not auto:
         _standalone_teleop(config, record=True, dataset=dataset)
         return
     with RobotSession(config) as session:
-        explore = session.start_training(steps, dataset)
+        explore = session.start_training(steps, dataset, strategy=strategy)
         _run_standalone(session, "training", steps, lambda: explore.done_steps)
         click.echo(f"recorded {explore.done_steps} actions into {session.recorder.folder} "
                    f"({len(session.recorder)} records in all)")
+        for line in summary_lines(training_summary(session, explore)):
+            click.echo(line)
         session.check_training(explore)
 
 
