@@ -1,7 +1,8 @@
 """Testing behaviour: navigate to a goal picture (thesis 4.3.2).
 
-Each step: wait until the robot has stopped and a picture newer than the last
-action exists, localize, stop if the goal's state is reached, otherwise ask the
+Each step: wait for the picture before the action (``behaviors.picture``: the
+robot stands still and the picture is newer than the last action's end plus the
+settle time, the recorder's rule), localize, stop if the goal's state is reached, otherwise ask the
 navigator (planner + epsilon-greedy) for the next action. The outcome of every
 action goes back to the navigator so the model keeps learning. Gives up after a
 number of actions or seconds, saying which.
@@ -17,6 +18,7 @@ from typing import Protocol
 import numpy as np
 
 from behaviors.base import ActionResult, ActionSet, Behaviour, Status
+from behaviors.picture import picture_before_action
 from memory import names
 from memory.clock import Clock
 from memory.store import Memory
@@ -35,7 +37,10 @@ class ActionSource(Protocol):
 
 class NavigateToGoal(Behaviour):
     def __init__(self, memory: Memory, clock: Clock, navigator: ActionSource, actions: ActionSet,
-                 max_actions: int, max_time_s: float, timeout_s: float, camera_stale_s: float = 3.0) -> None:
+                 max_actions: int, max_time_s: float, timeout_s: float, camera_stale_s: float = 3.0,
+                 settle_s: float = 0.0) -> None:
+        """``settle_s`` [s]: the picture localized on is taken this long after the
+        last action ended at the earliest (``behaviors.picture``, the recorder's rule)."""
         super().__init__("navigate")
         self.memory = memory
         self.clock = clock
@@ -45,6 +50,7 @@ class NavigateToGoal(Behaviour):
         self.max_time_s = max_time_s
         self.timeout_s = timeout_s
         self.camera_stale_s = camera_stale_s
+        self.settle_s = settle_s
         self.actions_taken = 0
         self.started_s = 0.0
         self.last_localization = None
@@ -59,14 +65,7 @@ class NavigateToGoal(Behaviour):
         return self.clock.now() - self.started_s
 
     def _fresh_frame(self):
-        motion = self.memory.latest(names.BODY_MOTION)
-        if motion is not None and motion.value is not None:
-            return None  # still moving
-        frame = self.memory.latest(names.CAMERA_FRAME)
-        last = self.memory.latest(names.BODY_RESULT)
-        if frame is None or (last is not None and frame.timestamp <= last.value.ended_s):
-            return None
-        return frame
+        return picture_before_action(self.memory, self.settle_s)
 
     def update(self) -> Status:
         if self.request is not None:

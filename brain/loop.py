@@ -8,7 +8,8 @@ strongest motion wish, and starts, pre-empts or polls the body's action. Nothing
 here blocks: a cycle that takes longer than the period is logged as an overrun.
 
 When a dataset recorder is attached (training), the picture taken before each
-action is the first camera frame newer than the end of the previous action; the
+action is the first camera frame newer than the end of the previous action plus
+the settle time (``behaviors.picture``, the rule navigation uses too); the
 picture file is written when the action starts and its log row when it ends.
 """
 
@@ -19,6 +20,7 @@ from dataclasses import dataclass
 from typing import Callable, Protocol, Sequence
 
 from behaviors.base import PRIORITY_AVOID, ActionResult, Behaviour, MotionRequest, Status
+from behaviors.picture import picture_before_action
 from behaviors.resolver import preempts, strongest_request
 from memory import names
 from memory.clock import Clock
@@ -134,9 +136,10 @@ class Brain:
             return
         pending = None
         if self.recorder is not None:
-            frame = self.memory.latest(names.CAMERA_FRAME)
-            if frame is None or frame.timestamp <= self.last_action_end_s + self.settle_s:
-                waited = self.clock.now() - max(self.last_action_end_s, frame.timestamp if frame else -1e9)
+            frame = picture_before_action(self.memory, self.settle_s, self.last_action_end_s)
+            if frame is None:
+                latest = self.memory.latest(names.CAMERA_FRAME)
+                waited = self.clock.now() - max(self.last_action_end_s, latest.timestamp if latest else -1e9)
                 if waited > self.camera_stale_s:
                     reason = f"stopped: no picture from the camera for {waited:.0f} s"
                     log.warning("%s", reason)

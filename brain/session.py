@@ -281,7 +281,7 @@ class RobotSession:
         nav = self.config.navigation
         behaviour = NavigateToGoal(self.memory, self.clock, navigator, self.actions, nav.max_actions,
                                    nav.max_time_s, self.config.training.action_timeout_s,
-                                   self.config.camera.stale_after_s)
+                                   self.config.camera.stale_after_s, settle_s=self.brain.settle_s)
         self.brain.set_mode("testing", [behaviour])
         return behaviour
 
