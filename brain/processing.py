@@ -40,7 +40,7 @@ from brain.learning.pose_map import (MapInput, MapSettings, action_motions, buil
                                      segments_of)
 from brain.learning.pose_model import PoseModel
 from brain.learning.pose_navigator import BLOCKED_OUTCOMES
-from brain.learning.states import METHODS, cluster_states, estimate_cluster_count
+from brain.learning.states import METHODS, cluster_states, count_lattice_poses, estimate_cluster_count
 from brain.learning.transitions import TransitionCounts
 from memory.dataset import Dataset, DatasetError, Record, load_picture
 
@@ -52,15 +52,17 @@ Report = Callable[[str], None]
 @dataclass(frozen=True)
 class ProcessOptions:
     """What ``brain process`` was asked: clustering method, state count (None =
-    estimate from ``area_m2`` and ``step_mm``, thesis 4.3.1), PCA components (None =
+    ``explored_poses``, the lattice poses the data stands on (``explored_lattice_poses``),
+    or, given ``area_m2``, the thesis's area / step^2 x headings), PCA components (None =
     no PCA), what to do with bad pictures, the seed, the feature settings and cache,
     and which actions the robot suffers rather than chooses."""
 
     method: str = "neural-gas"
     clusters: int | None = None
     pca: int | None = None
-    area_m2: float | None = None  # [m^2] explored floor area, for clusters=None
+    area_m2: float | None = None  # [m^2] explored floor area, for clusters=None (the thesis's estimate)
     step_mm: float | None = None  # [mm] the exploration's step length, for clusters=None
+    explored_poses: int | None = None  # lattice poses the data covers, for clusters=None without area_m2
     headings: int = 4  # distinct views per place (four 90 deg turns)
     on_bad: str = "stop"
     seed: int = 0
@@ -77,16 +79,20 @@ class ProcessOptions:
             raise LearningError(f"on_bad must be 'stop' or 'skip', not {self.on_bad!r}")
         if self.clusters is not None and self.clusters < 1:
             raise LearningError(f"the number of clusters must be at least 1, got {self.clusters}")
-        if self.clusters is None and (self.area_m2 is None or self.step_mm is None):
-            raise LearningError("--clusters auto needs --area-m2 and --step-mm (the explored "
-                                "area and the exploration step), or give --clusters N")
+        if self.area_m2 is not None and self.step_mm is None:
+            raise LearningError("--area-m2 needs --step-mm (the exploration step), or give --clusters N")
         if self.pca is not None and self.pca < 1:
             raise LearningError(f"--pca needs at least 1 component, got {self.pca}")
 
     def cluster_count(self) -> int:
         if self.clusters is not None:
             return self.clusters
-        return estimate_cluster_count(self.area_m2 * 1e6, self.step_mm, self.headings)
+        if self.area_m2 is not None:
+            return estimate_cluster_count(self.area_m2 * 1e6, self.step_mm, self.headings)
+        if self.explored_poses is not None:
+            return max(1, self.explored_poses)
+        raise LearningError("--clusters auto needs the explored extent (explored_lattice_poses) or "
+                            "--area-m2 and --step-mm, or give --clusters N")
 
 
 @dataclass(frozen=True)
@@ -164,10 +170,36 @@ def build_model(datasets: Sequence[Dataset], options: ProcessOptions,
     clustering = {"method": options.method, "clusters": k,
                   "clusters_from": "given" if options.clusters is not None else
                   {"area_m2": options.area_m2, "step_mm": options.step_mm,
+                   "headings": options.headings} if options.area_m2 is not None else
+                  {"explored_poses": options.explored_poses, "step_mm": options.step_mm,
                    "headings": options.headings},
                   "pca": options.pca, "seed": options.seed}
     return Model(settings=options.settings, quantizer=quantizer, counts=counts,
                  clustering=clustering, enforced_actions=enforced, provenance=provenance)
+
+
+def explored_lattice_poses(datasets: Sequence[Dataset], step_mm: float, headings: int = 4,
+                           pose_model: PoseModel | None = None) -> tuple[int, str]:
+    """How many step-sized cells x headings the data covers, and from what: the
+    pose map's relaxed poses when given (one frame for every dataset), else each
+    segment's own odometry (sessions restart it), the largest segment's count (a
+    day's run over the same building does not count twice). Odometry's heading
+    drifts a few degrees a turn, so over a long run its count is high (about 1.7x
+    the truth over 2500 actions of the default arena)."""
+    if pose_model is not None and len(pose_model.poses):
+        return count_lattice_poses(pose_model.poses, step_mm, headings), "pose map"
+    best = 0
+    for dataset in datasets:
+        records = dataset.records
+        if not records:
+            continue
+        seqs = np.array([r.seq for r in records], dtype=np.int64)
+        sessions = np.array([r.session for r in records], dtype=np.int64)
+        segment = np.concatenate([[0], np.cumsum(~((np.diff(seqs) == 1) & (sessions[1:] == sessions[:-1])))])
+        poses = np.array([(r.odom_x_mm, r.odom_y_mm, math.radians(r.odom_theta_deg)) for r in records])
+        for s in np.unique(segment):
+            best = max(best, count_lattice_poses(poses[segment == s], step_mm, headings))
+    return best, "odometry"
 
 
 def _described(datasets: Sequence[Dataset], settings, label: str, options: ProcessOptions, progress: Progress,

@@ -14,6 +14,8 @@ from brain.learning.errors import LearningError
 from brain.learning.model_store import load_model
 from brain.learning.navigator import Navigator
 from brain.learning.phog import PhogSettings
+from brain.learning.states import count_lattice_poses
+from brain.processing import explored_lattice_poses
 from memory.dataset import DatasetError, DatasetWriter, read_dataset
 
 MOVES = {"north": (0, 1), "south": (0, -1), "east": (1, 0), "west": (-1, 0)}
@@ -118,10 +120,35 @@ def test_auto_cluster_count_from_area_and_step(two_days, tmp_path):
     assert result.exit_code == 0, result.output
     # 1 m^2 / (0.5 m)^2 x 4 headings
     assert "states       16" in result.output
-    # by default the thesis arena: 16 m^2 / (0.5 m)^2 x 4 = 256, more than this day has
-    default = CliRunner().invoke(process, [str(two_days[0]), "-o", str(tmp_path / "m2")])
-    assert isinstance(default.exception, LearningError)
-    assert "256 states asked for" in str(default.exception)
+    # the thesis arena's 16 m^2 / (0.5 m)^2 x 4 = 256 is more than this day has
+    thesis = CliRunner().invoke(process, [str(two_days[0]), "-o", str(tmp_path / "m2"), "--area-m2", "16"])
+    assert isinstance(thesis.exception, LearningError)
+    assert "256 states asked for" in str(thesis.exception)
+
+
+def test_auto_cluster_count_from_the_explored_extent(two_days, tmp_path):
+    """Without --area-m2 the states are the cells x headings the data stands on,
+    by the pose map (else by odometry), at most a quarter of the pictures."""
+    day = read_dataset(two_days[0])
+    explored, source = explored_lattice_poses([day], 500.0)
+    assert source == "odometry"
+    poses = np.array([(r.odom_x_mm, r.odom_y_mm, np.radians(r.odom_theta_deg)) for r in day.records])
+    assert explored == count_lattice_poses(poses, 500.0) >= 2
+    default = CliRunner().invoke(process, [str(two_days[0]), "-o", str(tmp_path / "m"), "--method", "kmeans",
+                                           "--no-pose-map"], catch_exceptions=False)
+    assert default.exit_code == 0, default.output
+    states = min(explored, len(day.records) // 4)
+    assert f"states       {states} " in default.output and "states from  " in default.output
+    assert load_model(tmp_path / "m", expected_settings=PhogSettings()).clustering["clusters_from"][
+        "explored_poses"] == states
+
+
+def test_lattice_poses_count_cells_and_headings():
+    turn = np.pi / 2
+    poses = [(0, 0, 0), (40, -30, 0.1), (0, 0, turn), (500, 0, 0), (510, 20, 2 * np.pi), (1000, 0, -turn)]
+    assert count_lattice_poses(np.array(poses, dtype=float), 500.0) == 4
+    assert count_lattice_poses(np.array(poses, dtype=float), 2000.0) == 3
+    assert count_lattice_poses(np.zeros((0, 3)), 500.0) == 0
 
 
 def test_too_many_clusters_for_the_pictures(two_days, tmp_path):

@@ -45,6 +45,21 @@ def estimate_cluster_count(area_mm2: float, step_mm: float, headings: int = 4) -
     return max(1, round(area_mm2 / (step_mm * step_mm) * headings))
 
 
+def count_lattice_poses(poses: np.ndarray, step_mm: float, headings: int = 4) -> int:
+    """Distinct step-sized cells x headings that ``poses`` (N, 3) (x_mm, y_mm,
+    theta_rad) stand on: the explored extent in the thesis's unit of one state per
+    cell and heading, measured instead of assumed."""
+    if not (step_mm > 0 and math.isfinite(step_mm)):
+        raise LearningError(f"step size must be a positive number of mm, not {step_mm!r}")
+    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+    poses = poses[np.all(np.isfinite(poses), axis=1)]
+    if len(poses) == 0:
+        return 0
+    cells = np.round(poses[:, :2] / step_mm).astype(np.int64)
+    turns = np.round(poses[:, 2] / (2.0 * math.pi / headings)).astype(np.int64) % headings
+    return int(len(np.unique(np.column_stack([cells, turns]), axis=0)))
+
+
 @dataclass(frozen=True)
 class Localization:
     state: int  # index of the nearest centre
@@ -201,6 +216,7 @@ __all__ = [
     "METHODS",
     "StateQuantizer",
     "cluster_states",
+    "count_lattice_poses",
     "estimate_cluster_count",
     "state_radii",
 ]
