@@ -9,11 +9,13 @@ own named "obstacle". A body with its own obstacle reflex may end the move first
 "stalled"): either way the same back-off follows.
 
 Given the robot's ``shape`` (footprint and sonar ring), the back-off is never
-driven into what the sonar hears behind: it is shortened to the longest of
-4/4, 3/4, 2/4 or 1/4 of ``backoff_mm`` whose sweep is clear, and left out when
-none is (backing a rear corner further into a wall only stalls again; a robot
-that stopped in a pocket between something behind it and the wall ahead would
-otherwise back into the pocket after every step out of it).
+driven into what is known to be behind: it is shortened to the longest of 4/4,
+3/4, 2/4 or 1/4 of ``backoff_mm`` whose sweep the sonar finds clear (a robot
+with a rear ring), and left out while the last back-off stalled and nothing has
+moved freely since (the front ring alone hears nothing behind). Backing a rear
+corner further into a wall only stalls again, and a robot that stopped in a
+pocket between something behind it and the wall ahead would otherwise back into
+the pocket after every step out of it.
 """
 
 from __future__ import annotations
@@ -37,7 +39,8 @@ class AvoidObstacles(Behaviour):
         self.timeout_s = timeout_s
         self.front_sonars = tuple(front_sonars)
         self.shape = shape
-        self.shortened = 0  # back-offs shortened or left out for what the sonar heard behind
+        self.shortened = 0  # back-offs shortened or left out for what is behind
+        self._rear_blocked = False  # the last back-off stalled and nothing has moved freely since
         self._handled_result_id = 0
         self.state = "watching"
 
@@ -52,6 +55,8 @@ class AvoidObstacles(Behaviour):
         result = self.memory.latest(names.BODY_RESULT)
         if result is not None and result.value.request.request_id != self._handled_result_id:
             self._handled_result_id = result.value.request.request_id
+            if result.value.outcome not in ("stalled", "obstacle"):
+                self._rear_blocked = False  # moved freely: the way back is open again
             if result.value.outcome in ("stalled", "obstacle") and result.value.request.source != self.name:
                 return result.value.outcome
         motion = self.memory.latest(names.BODY_MOTION)
@@ -77,8 +82,11 @@ class AvoidObstacles(Behaviour):
 
     def _backoff_mm(self) -> float:
         """How far [mm] the back-off may reverse: ``backoff_mm`` or less (see above)."""
-        if self.shape is None or not self.shape.sonar_poses:
+        if self.shape is None:
             return self.backoff_mm
+        if self._rear_blocked:
+            self.shortened += 1
+            return 0.0
         sonar = self.memory.latest(names.ROBOT_SONAR)
         if sonar is None:
             return self.backoff_mm
@@ -95,5 +103,6 @@ class AvoidObstacles(Behaviour):
     def on_result(self, result: ActionResult) -> None:
         if self.request is not None and result.request.request_id == self.request.request_id:
             self._handled_result_id = result.request.request_id
+            self._rear_blocked = result.outcome == "stalled"
             self.request = None
             self.state = "watching"

@@ -122,9 +122,3 @@ class WedgeWatch:
 
     def summary(self) -> dict:
         return {"escapes": self.escapes, "longest_blocked_run": self.longest_blocked_run}
-
-
-def least_blocked(names: Sequence[str], blocked_counts: Mapping[str, int]) -> list[str]:
-    """The names tried least often without success in the present wedge."""
-    fewest = min(blocked_counts.get(n, 0) for n in names)
-    return [n for n in names if blocked_counts.get(n, 0) == fewest]

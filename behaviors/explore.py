@@ -23,7 +23,7 @@ import logging
 import numpy as np
 
 from behaviors.base import ActionResult, ActionSet, Behaviour, Status
-from behaviors.escape import BLOCKED_OUTCOMES, BodyShape, WedgeWatch, clear_actions, least_blocked
+from behaviors.escape import BLOCKED_OUTCOMES, BodyShape, WedgeWatch, clear_actions
 from behaviors.frontier import FrontierMap
 from memory import names
 
@@ -61,10 +61,12 @@ class Explore(Behaviour):
         self.wedge = WedgeWatch(escape_after)
         self._wedge_tries: dict[str, int] = {}  # action -> times blocked in the present wedge
         self._escaping = False
+        self._last_blocked: str | None = None  # the action of the last blocked outcome
         self.map = FrontierMap(actions.steps, step_mm, turn_deg, memory_pictures=memory_pictures) if strategy == "frontier" else None
         self._origin_set = False
         self._start_pose = None  # odometry when the present request was chosen
         self.random_fallbacks = 0  # frontier choices made at random: nothing unphotographed in reach
+        self.first_fallback_at: int | None = None  # actions when nothing unphotographed was first out of reach
 
     # -- reading the robot ---------------------------------------------------------
     def _latest(self, name: str):
@@ -81,11 +83,21 @@ class Explore(Behaviour):
         return str(self.rng.choice(allowed_actions(self.actions.names, self.last_action)))
 
     def _escape_choice(self) -> str:
-        clear = self._clear() or self.actions.names
-        candidates = least_blocked(clear, self._wedge_tries)
         if not self._escaping:
             self._escaping = True
             self.wedge.escapes += 1
+        forward = [n for n, (distance, _) in self.actions.steps.items() if distance > 0]
+        if self._last_blocked == "obstacle" and forward and not self._wedge_tries.get(forward[0]):
+            return forward[0]  # the back-off stalled: something behind; gain room ahead before turning
+        clear = self._clear()
+        # Turn after a blocked drive, drive after a blocked turn: the other kind of motion is the one
+        # likely to change what blocks; then the least tried in this wedge, then what the sonar finds clear.
+        last_turned = self._last_blocked in self.actions.steps and self.actions.steps[self._last_blocked][0] == 0
+        other = [n for n, (distance, _) in self.actions.steps.items() if (distance == 0) != last_turned]
+        names = other or self.actions.names
+        rank = {name: (self._wedge_tries.get(name, 0), name not in clear) for name in names}
+        best = min(rank.values())
+        candidates = [name for name in names if rank[name] == best]
         return str(self.rng.choice(candidates))
 
     def _frontier_choice(self, pose) -> str:
@@ -97,6 +109,11 @@ class Explore(Behaviour):
         planned = self.map.plan(pose, allowed)
         if planned is not None:
             return planned[0]
+        if self.first_fallback_at is None:
+            self.first_fallback_at = self.done_steps
+            log.info("exploration: no pose left unphotographed within reach after %d actions (%d lattice poses "
+                     "photographed, by odometry); random actions until there is one", self.done_steps,
+                     len(self.map.seen_ever))
         self.random_fallbacks += 1
         return str(self.rng.choice(allowed_actions(allowed, self.last_action) or allowed))
 
@@ -124,7 +141,7 @@ class Explore(Behaviour):
     def on_result(self, result: ActionResult) -> None:
         self.wedge.saw(result.outcome)
         if result.outcome in BLOCKED_OUTCOMES:
-            action = result.request.action
+            action = self._last_blocked = result.request.action
             self._wedge_tries[action] = self._wedge_tries.get(action, 0) + 1
         else:
             self._wedge_tries.clear()
@@ -135,6 +152,10 @@ class Explore(Behaviour):
             self.request = None
             self.done_steps += 1
             self.last_action = result.request.action
+        elif result.request.source != self.name and self.wedge.escape_after:
+            # Another behaviour's action (the back-off) ran while ours waited: choose again from
+            # where that left the robot, with its outcome known.
+            self.request = None
 
     def summary(self) -> dict:
         """What the training behaviour did, for the training summary."""
@@ -142,4 +163,5 @@ class Explore(Behaviour):
         if self.map is not None:
             summary["lattice_poses_photographed"] = len(self.map.seen_ever)
             summary["random_fallbacks"] = self.random_fallbacks
+            summary["first_fallback_at"] = self.first_fallback_at
         return summary

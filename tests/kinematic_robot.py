@@ -4,7 +4,8 @@ actuation noise) directly, without the fake Pioneer's thread or ARCOS bytes: one
 thread, one virtual clock, the same run for the same seed on any machine.
 
 Odometry is the commanded motion integrated (as the fake Pioneer's firmware does);
-the true pose drifts from it by the body's slip. A step the footprint cannot take
+the true pose drifts from it by the body's slip. Only the front ring of sonars
+(0-7) is heard, as on the fake Pioneer. A step the footprint cannot take
 stalls the action; a forward move whose front sonar hears something nearer than
 ``obstacle_mm`` ends as "obstacle" (the body controller's reflex).
 """
@@ -27,7 +28,7 @@ class KinematicRobot:
     def __init__(self, body, memory, clock, obstacle_mm: float = 250.0) -> None:
         self.body, self.memory, self.clock = body, memory, clock
         self.params = params_for("Pioneer", "p2dx")
-        self.sonar_poses = [tuple(p) for p in self.params.sonar_poses]
+        self.sonar_poses = [tuple(p) for p in self.params.sonar_poses[:8]]  # the front ring, as the fake Pioneer
         self.obstacle_mm = obstacle_mm
         self.odom = (0.0, 0.0, 0.0)
         self._stopped = False

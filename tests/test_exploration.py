@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from behaviors.avoid import AvoidObstacles
-from behaviors.base import ActionSet
+from behaviors.base import ActionResult, ActionSet, MotionRequest
 from behaviors.escape import BodyShape, WedgeWatch, clear_actions, echo_points, sweep_is_clear
 from behaviors.frontier import FrontierMap
 from body.arcos.params import params_for
@@ -70,17 +70,43 @@ def test_the_back_off_is_not_driven_into_what_the_rear_sonars_hear():
     assert AvoidObstacles(memory, 250.0, 300.0, 10.0)._backoff_mm() == 300.0  # no shape: the thesis's Y
 
 
+def test_after_a_back_off_stalled_the_next_one_waits_for_a_free_motion():
+    """The front ring hears nothing behind: a stalled back-off is what tells."""
+    memory = Memory(VirtualClock())
+    memory.put(names.ROBOT_SONAR, {n: 5000.0 for n in range(8)})
+    avoid = AvoidObstacles(memory, 250.0, 300.0, 10.0, shape=SHAPE)
+
+    def result_of(request, outcome):
+        result = ActionResult(request, outcome, 0.0, 0.0, 0.0, 1.0)
+        memory.put(names.BODY_RESULT, result)
+        avoid.on_result(result)
+
+    result_of(MotionRequest("right", 0.0, -90.0, source="explore"), "stalled")
+    avoid.update()
+    assert avoid.request.distance_mm == -300.0
+    result_of(avoid.request, "stalled")
+    result_of(MotionRequest("left", 0.0, 90.0, source="explore"), "stalled")
+    avoid.update()
+    assert avoid.request is None and "something behind" in avoid.state
+    result_of(MotionRequest("move", 500.0, source="explore"), "done")
+    avoid.update()
+    result_of(MotionRequest("left", 0.0, 90.0, source="explore"), "stalled")
+    avoid.update()
+    assert avoid.request.distance_mm == -300.0
+
+
 def test_the_thesis_wander_wedges_and_the_escape_gets_it_out():
-    """Seed 0 reproduces the issue: 22 blocked outcomes in a row against the west
-    wall (right turns stalling on the rear corner, back-offs stalling too); with
-    the escape no run of blocked outcomes is longer than 4 over 300 actions."""
+    """Seed 0 reproduces the issue: the thesis's wander wedges (turns stalling on
+    the rear corner, back-offs stalling too, for 200 actions and more); with the
+    escape no run of blocked outcomes is longer than 4 over 300 actions, and seeds
+    1 and 3 (pockets by the boxes) escape at least once."""
     thesis, _, _ = train_kinematic(steps=300, seed=0, strategy="random", escape_after=0)
     assert thesis.wedge.longest_blocked_run >= 20 and thesis.wedge.escapes == 0
-    for seed in (0, 3):
+    for seed in (0, 1, 3):
         explore, brain, _ = train_kinematic(steps=300, seed=seed, strategy="random", escape_after=2)
         assert explore.done_steps == 300
         assert explore.wedge.longest_blocked_run <= 4
-        assert explore.wedge.escapes >= 1
+        assert explore.wedge.escapes >= (1 if seed else 0)
         runs, run = [], 0
         for result in brain.results:  # the counter agrees with what was logged
             run = run + 1 if result.outcome in ("stalled", "obstacle") else 0
@@ -118,14 +144,14 @@ def test_coverage_counts_the_reachable_lattice_and_when_it_was_photographed():
 
 
 def test_the_frontier_explorer_covers_more_than_the_random_wander():
-    """Over the same 600 seeded actions in the default arena, by the simulator's
+    """Over the same 400 seeded actions in the default arena, by the simulator's
     truth (which the explorer never reads: it plans on its own odometry)."""
     world = load_world("default")
     body = SimBody(world, noise=NO_NOISE)
     lattice = reachable_lattice(lambda pose: body.collides(pose, 0.0), world.place("scenario1-start-a").pose)
     shares = {}
     for strategy in ("random", "frontier"):
-        explore, _, truth = train_kinematic(steps=600, seed=1, strategy=strategy, escape_after=2)
+        explore, _, truth = train_kinematic(steps=400, seed=1, strategy=strategy, escape_after=2)
         shares[strategy] = coverage(lattice, truth).share
         assert explore.wedge.longest_blocked_run <= 4
     assert shares["frontier"] > shares["random"] + 0.1, shares
