@@ -117,11 +117,16 @@ def _run_standalone(session, label: str, length: int | None, progress_of) -> Non
               help="Dataset folder to append to (default: the config's training.dataset).")
 @click.option("--world", default=None, metavar="NAME|FILE",
               help="Standalone, simulator: a shipped world (brain sim worlds) or a world YAML file (default: the config's).")
-def train(config_path, socket_path, standalone, auto, steps, dataset, world):
+@click.option("--explore", "strategy", type=click.Choice(["frontier", "random"]), default=None,
+              help="Standalone: frontier (towards poses not yet photographed) or random (the thesis's "
+                   "wander); default: the config's training.explore (frontier).")
+def train(config_path, socket_path, standalone, auto, steps, dataset, world, strategy):
     """Record a training dataset: a picture before every action."""
     config = load_config(config_path)
     if world and not standalone:
         raise click.UsageError("--world needs --standalone; a running daemon drives in the world of its config")
+    if strategy and not standalone:
+        raise click.UsageError("--explore needs --standalone; a daemon explores by its config's training.explore")
     if standalone:
         config = with_world(config, world)
     if not standalone:
@@ -132,16 +137,19 @@ def train(config_path, socket_path, standalone, auto, steps, dataset, world):
         click.echo(f"training started: {json.dumps(result)}")
         return
     from brain.session import RobotSession
+    from brain.training_report import summary_lines, training_summary
 
     _refuse_if_a_daemon_drives(config, socket_path)
     if not auto:
         _standalone_teleop(config, record=True, dataset=dataset)
         return
     with RobotSession(config) as session:
-        explore = session.start_training(steps, dataset)
+        explore = session.start_training(steps, dataset, strategy=strategy)
         _run_standalone(session, "training", steps, lambda: explore.done_steps)
         click.echo(f"recorded {explore.done_steps} actions into {session.recorder.folder} "
                    f"({len(session.recorder)} records in all)")
+        for line in summary_lines(training_summary(session, explore)):
+            click.echo(line)
         session.check_training(explore)
 
 
