@@ -42,6 +42,7 @@ def test_old_handlers_are_restored():
     def previous(signum, frame):
         seen.append(signum)
 
+    interrupt_before = signal.getsignal(signal.SIGINT)  # SIG_IGN when started in the background
     old = signal.signal(signal.SIGTERM, previous)
     try:
         with ShutdownSignals() as shutdown:
@@ -49,7 +50,7 @@ def test_old_handlers_are_restored():
             os.kill(os.getpid(), signal.SIGTERM)
         assert shutdown.requested and seen == []
         assert signal.getsignal(signal.SIGTERM) is previous
-        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        assert signal.getsignal(signal.SIGINT) is interrupt_before
         os.kill(os.getpid(), signal.SIGTERM)
         assert seen == [signal.SIGTERM]
     finally:
