@@ -147,6 +147,18 @@ def compass(query: np.ndarray, references: np.ndarray, settings: AppearanceSetti
     return distance, turn
 
 
+def compass_pairs(appearances: np.ndarray, i: np.ndarray, j: np.ndarray, settings: AppearanceSettings,
+                  block: int = 512) -> tuple[np.ndarray, np.ndarray]:
+    """``compass`` of pictures ``i`` against pictures ``j`` of one set, gathered a
+    block at a time (a million pairs need no copy of a million appearances)."""
+    distance = np.zeros(len(i))
+    turn = np.zeros(len(i))
+    for start in range(0, len(i), block):
+        rows = slice(start, start + block)
+        distance[rows], turn[rows] = compass(appearances[i[rows]], appearances[j[rows]], settings, block=block)
+    return distance, turn
+
+
 def _best_shift(q: np.ndarray, r: np.ndarray, widest: int) -> tuple[np.ndarray, np.ndarray]:
     """Best distance and shift [columns] of strips q (1 or K, H, W) against r (K, H, W)."""
     height, width = r.shape[1], r.shape[2]

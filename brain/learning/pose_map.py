@@ -37,7 +37,7 @@ from typing import Callable
 import numpy as np
 
 from brain.learning.errors import LearningError
-from brain.learning.place_recognition import AppearanceSettings, compass, matching_part, nearest
+from brain.learning.place_recognition import AppearanceSettings, compass_pairs, matching_part, nearest
 from brain.learning.pose_graph import Factors, compose, inverse, relative, relax, wrap
 
 Report = Callable[[str], None]
@@ -110,7 +110,7 @@ class MapInput:
         """How far picture i's camera is turned from picture j's [rad], by the compass."""
         if self.appearance is None or len(i) == 0:
             return np.zeros(len(i))
-        return compass(self.appearances[i], self.appearances[j], self.appearance)[1]
+        return compass_pairs(self.appearances, i, j, self.appearance)[1]
 
 
 @dataclass
@@ -189,9 +189,9 @@ def candidate_matches(data: MapInput, settings: MapSettings) -> tuple[np.ndarray
     rank = np.tile(np.arange(found.shape[1]), len(index))
     keep = np.isfinite(d) & (i != j) & (d <= settings.match_distance) & (rank <= settings.neighbours)
     if data.appearance is not None and data.appearance.strip_length:
-        # Views a few tens of degrees apart at one spot: far in PHOG, close in the compass.
+        # Views a few degrees apart at one spot: far as searched, close by the compass.
         others = np.flatnonzero(np.isfinite(d) & (i != j) & ~keep)
-        turned = compass(data.appearances[i[others]], data.appearances[j[others]], data.appearance)[0]
+        turned = compass_pairs(data.appearances, i[others], j[others], data.appearance)[0]
         keep[others[turned <= settings.compass_distance]] = True
     i, j, d = i[keep], j[keep], d[keep]
     low, high = np.minimum(i, j), np.maximum(i, j)
