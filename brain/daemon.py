@@ -17,7 +17,6 @@ import queue
 import threading
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from brain.config import BrainConfig
 from brain.control import ControlServer

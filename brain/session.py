@@ -179,7 +179,6 @@ class RobotSession:
         ``close()``: on simulated time the world stands still while the thread that
         owns the session computes between two modes (building a navigator, placing
         the robot), so what happens does not depend on how long that takes."""
-        config = self.config
         if self._owner is None:
             self._owner = self.clock.participant()
             self._owner.__enter__()
