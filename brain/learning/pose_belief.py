@@ -13,6 +13,12 @@ import numpy as np
 from brain.learning.pose_graph import compose, wrap
 
 
+def near(poses: np.ndarray, pose: np.ndarray, radius_mm: float, radius_rad: float) -> np.ndarray:
+    """Which of ``poses`` (N, 3) lie within ``radius_mm`` and ``radius_rad`` of ``pose``."""
+    return (np.hypot(poses[..., 0] - pose[0], poses[..., 1] - pose[1]) <= radius_mm) & \
+           (np.abs(wrap(poses[..., 2] - pose[2])) <= radius_rad)
+
+
 class ParticleFilter:
     """Poses and weights; every draw from the caller's generator."""
 
@@ -67,9 +73,7 @@ class ParticleFilter:
         self.weights /= self.weights.sum()
 
     def mass_near(self, pose: np.ndarray, radius_mm: float, radius_rad: float) -> float:
-        close = (np.hypot(self.poses[:, 0] - pose[0], self.poses[:, 1] - pose[1]) <= radius_mm) & \
-                (np.abs(wrap(self.poses[:, 2] - pose[2])) <= radius_rad)
-        return float(self.weights[close].sum())
+        return float(self.weights[near(self.poses, pose, radius_mm, radius_rad)].sum())
 
     def estimate(self, radius_mm: float, radius_rad: float) -> np.ndarray:
         """The weighted mean of the particles near the densest one (not the mean of
@@ -77,8 +81,7 @@ class ParticleFilter:
         sample = self.poses[np.argsort(self.weights)[::-1][:64]]
         density = [self.mass_near(p, radius_mm, radius_rad) for p in sample]
         centre = sample[int(np.argmax(density))]
-        close = (np.hypot(self.poses[:, 0] - centre[0], self.poses[:, 1] - centre[1]) <= radius_mm) & \
-                (np.abs(wrap(self.poses[:, 2] - centre[2])) <= radius_rad)
+        close = near(self.poses, centre, radius_mm, radius_rad)
         w = self.weights[close]
         p = self.poses[close]
         heading = math.atan2(float(np.sum(w * np.sin(p[:, 2]))), float(np.sum(w * np.cos(p[:, 2]))))
@@ -94,21 +97,17 @@ def weighted_modes(poses: np.ndarray, weights: np.ndarray, sigma: np.ndarray, co
     for _ in range(count):
         if remaining.sum() <= 0:
             break
-        support = np.array([remaining[(np.hypot(poses[:, 0] - p[0], poses[:, 1] - p[1]) <= sigma[0]) &
-                                      (np.abs(wrap(poses[:, 2] - p[2])) <= sigma[1])].sum() for p in poses])
+        support = np.array([remaining[near(poses, p, sigma[0], sigma[1])].sum() for p in poses])
         centre = poses[int(np.argmax(support))]
-        near = (np.hypot(poses[:, 0] - centre[0], poses[:, 1] - centre[1]) <= sigma[0]) & \
-               (np.abs(wrap(poses[:, 2] - centre[2])) <= sigma[1]) & (remaining > 0)
-        mass = remaining[near].sum()
+        close = near(poses, centre, sigma[0], sigma[1]) & (remaining > 0)
+        mass = remaining[close].sum()
         if first is None:
             first = mass
         elif mass < 0.03 * first:
             break
-        w = remaining[near]
-        p = poses[near]
+        w = remaining[close]
+        p = poses[close]
         heading = math.atan2(float(np.sum(w * np.sin(p[:, 2]))), float(np.sum(w * np.cos(p[:, 2]))))
         modes.append(np.array([np.sum(w * p[:, 0]) / mass, np.sum(w * p[:, 1]) / mass, heading]))
-        apart = (np.hypot(poses[:, 0] - centre[0], poses[:, 1] - centre[1]) <= 2 * sigma[0]) & \
-                (np.abs(wrap(poses[:, 2] - centre[2])) <= 2 * sigma[1])
-        remaining[apart] = 0.0
+        remaining[near(poses, centre, 2 * sigma[0], 2 * sigma[1])] = 0.0
     return modes

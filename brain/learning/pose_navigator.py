@@ -43,7 +43,7 @@ import numpy as np
 from brain.learning.errors import LearningError
 from brain.learning.place_recognition import compass, nearest, phog_part, thumbnail_part
 from brain.learning.policy import choose_action
-from brain.learning.pose_belief import ParticleFilter, weighted_modes
+from brain.learning.pose_belief import ParticleFilter, near, weighted_modes
 from brain.learning.pose_graph import compose, relative, wrap
 from brain.learning.pose_model import PoseModel
 from brain.learning.pose_planner import FreeSpace, LatticePlanner, lattice_for
@@ -130,10 +130,12 @@ class PoseNavigator:
         self._hypothesis = 0
         self._misses = 0
         self.qmdp = bool(qmdp)
-        self._goal_appearance: np.ndarray | None = None
+        self._goal_appearance: np.ndarray | None = None  # weighted, as searched
+        self._goal_raw: np.ndarray | None = None  # as described, for the compass
         self._last_weighted: np.ndarray | None = None
+        self._last_raw: np.ndarray | None = None
         self.learn = learn
-        self.use_compass = bool(use_compass)
+        self.use_compass = bool(use_compass) and model.appearance.strip_length > 0  # old models have no strip
         self.compass_sigma = float(compass_sigma)
         self.goal_compass = float(goal_compass)
         self.learn_confidence = float(learn_confidence)
@@ -173,15 +175,14 @@ class PoseNavigator:
                                 f"take it where the robot was trained")
         sharp_poses, sharp_weights, _ = self._matches(appearance, count=2 * self.matches, sharpen=True)
         found = [weighted_modes(sharp_poses, sharp_weights, self.place_sigma, self.goal_hypotheses)]
-        if self.use_compass and self.model.appearance.strip_length:
+        if self.use_compass:
             found.insert(0, weighted_modes(*self._compass_matches(appearance, 2 * self.matches), self.place_sigma,
                                            self.goal_hypotheses))
         found.append(weighted_modes(poses, weights, self.place_sigma, self.goal_hypotheses))
         first = found[0][0]
         others = []
         for mode in (m for modes in found for m in modes):
-            if not any(math.hypot(mode[0] - o[0], mode[1] - o[1]) <= 2 * self.place_sigma[0]
-                       and abs(float(wrap(mode[2] - o[2]))) <= 2 * self.place_sigma[1] for o in [first] + others):
+            if not near(np.array([first] + others), mode, 2 * self.place_sigma[0], 2 * self.place_sigma[1]).any():
                 others.append(mode)
         self._hypotheses = [first] + others[:self.goal_hypotheses - 1]
         # A goal place's heading comes from pictures taken near it, often tens of
@@ -227,7 +228,7 @@ class PoseNavigator:
         compass slides it (a view a few degrees off)."""
         if float(np.linalg.norm(self._last_weighted - self._goal_appearance)) <= self.goal_match:
             return True
-        if not (self.use_compass and self.goal_compass and self.model.appearance.strip_length):
+        if not (self.use_compass and self.goal_compass):
             return False
         return float(compass(self._last_raw, self._goal_raw[None], self.model.appearance)[0][0]) <= self.goal_compass
 
