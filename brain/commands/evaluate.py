@@ -217,7 +217,7 @@ def places(dataset, labels_path, output, cache_dir, no_cache, workers, on_bad) -
     labelled pictures ranked by appearance distance (the pose map's PHOG +
     thumbnail, and PHOG alone), a pair correct when both show the same place."""
     from brain.learning.map_quality import precision_recall
-    from brain.learning.place_recognition import AppearanceSettings
+    from brain.learning.place_recognition import AppearanceSettings, matching_part, phog_part
 
     labels_path = labels_path or dataset / LABELS_FILE
     cache_dir = None if no_cache else (cache_dir or default_cache_dir(dataset))
@@ -235,8 +235,8 @@ def places(dataset, labels_path, output, cache_dir, no_cache, workers, on_bad) -
     first, second = np.triu_indices(len(kept), k=1)
     correct = place[first] == place[second]
     curves = {}
-    split = settings.phog.descriptor_length
-    for name, vectors in (("appearance (PHOG + thumbnail)", appearances), ("PHOG alone", appearances[:, :split])):
+    for name, vectors in (("appearance (PHOG + thumbnail)", matching_part(appearances, settings)),
+                          ("PHOG alone", phog_part(appearances, settings))):
         distances = np.linalg.norm(vectors[first] - vectors[second], axis=1)
         _, precision, recall, auc = precision_recall(distances, correct)
         curves[name] = (precision, recall, auc)
