@@ -119,7 +119,7 @@ def strip_part(appearances: np.ndarray, settings: AppearanceSettings) -> np.ndar
 
 
 def compass(query: np.ndarray, references: np.ndarray, settings: AppearanceSettings,
-            max_shift: int | None = None, block: int = 512) -> tuple[np.ndarray, np.ndarray]:
+            block: int = 512) -> tuple[np.ndarray, np.ndarray]:
     """(distance, turn_rad) of query appearances against references (K, D); the
     query is one appearance (D,) or one per reference (K, D). The distance is the
     strips' at their best sideways shift (zero mean and unit length over the
@@ -135,7 +135,7 @@ def compass(query: np.ndarray, references: np.ndarray, settings: AppearanceSetti
     width, height = settings.strip_width, settings.strip_height
     q = strip_part(np.atleast_2d(np.asarray(query, dtype=np.float32)), settings).reshape(-1, height, width)
     r = strip_part(np.asarray(references, dtype=np.float32), settings).reshape(-1, height, width)
-    widest = min(settings.strip_max_shift if max_shift is None else max_shift, width - 2)
+    widest = min(settings.strip_max_shift, width - 2)
     distance = np.empty(len(r))
     turn = np.empty(len(r))
     for start in range(0, len(r), block):
