@@ -102,11 +102,8 @@ def _tiled(surface: Surface, width_mm: float, z0_mm: float, z1_mm: float, w_px: 
         return cv2.resize(tile, (w_px, h_px), interpolation=cv2.INTER_AREA if w_px < tile.shape[1] else cv2.INTER_LINEAR)
     mm_per_px_x = width_mm / w_px
     mm_per_px_z = (z1_mm - z0_mm) / h_px
-    tile_w_mm = spec.tile_span * surface.scale_mm
-    tile_h_mm = tile_w_mm * tile.shape[0] / tile.shape[1]
-    tw = max(1, int(round(tile_w_mm / mm_per_px_x)))
-    th = max(1, int(round(tile_h_mm / mm_per_px_z)))
-    small = cv2.resize(tile, (tw, th), interpolation=cv2.INTER_AREA if tw < tile.shape[1] else cv2.INTER_LINEAR)
+    small = _tile_at(tile, spec.tile_span * surface.scale_mm, mm_per_px_x, mm_per_px_z)
+    th, tw = small.shape[:2]
     below = int(round(z0_mm / mm_per_px_z))  # rows between the floor and this face's bottom
     total_rows = h_px + below
     reps_y = total_rows // th + 2
@@ -115,6 +112,14 @@ def _tiled(surface: Surface, width_mm: float, z0_mm: float, z1_mm: float, w_px: 
     # the bottom row of a tile sits on the floor: count rows up from the big image's end
     end = reps_y * th - below
     return np.ascontiguousarray(big[end - h_px:end, :w_px])
+
+
+def _tile_at(tile: np.ndarray, tile_width_mm: float, mm_per_px_x: float, mm_per_px_y: float) -> np.ndarray:
+    """One repeat of a tiled texture, ``tile_width_mm`` wide, at the given resolution."""
+    tile_height_mm = tile_width_mm * tile.shape[0] / tile.shape[1]
+    tw = max(1, int(round(tile_width_mm / mm_per_px_x)))
+    th = max(1, int(round(tile_height_mm / mm_per_px_y)))
+    return cv2.resize(tile, (tw, th), interpolation=cv2.INTER_AREA if tw < tile.shape[1] else cv2.INTER_LINEAR)
 
 
 def _plane_texture(surface: Surface, bounds: tuple[float, float, float, float], w_px: int, h_px: int) -> np.ndarray:
@@ -127,11 +132,8 @@ def _plane_texture(surface: Surface, bounds: tuple[float, float, float, float], 
         return cv2.resize(tile, (w_px, h_px), interpolation=cv2.INTER_AREA)
     mm_x = (x1 - x0) / w_px
     mm_y = (y1 - y0) / h_px
-    tile_w_mm = spec.tile_span * surface.scale_mm
-    tile_h_mm = tile_w_mm * tile.shape[0] / tile.shape[1]
-    tw = max(1, int(round(tile_w_mm / mm_x)))
-    th = max(1, int(round(tile_h_mm / mm_y)))
-    small = cv2.resize(tile, (tw, th), interpolation=cv2.INTER_AREA if tw < tile.shape[1] else cv2.INTER_LINEAR)
+    small = _tile_at(tile, spec.tile_span * surface.scale_mm, mm_x, mm_y)
+    th, tw = small.shape[:2]
     # tiles are anchored at the world origin so neighbouring surfaces line up
     off_x = int(round((x0 / mm_x) % tw))
     off_y = int(round((y0 / mm_y) % th))
