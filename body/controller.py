@@ -11,7 +11,7 @@ endings are the thesis's (section 4.3.1):
   something);
 * ``obstacle``: the obstacle check (a callable, or the nearest front sonar closer
   than a threshold [mm]) fired during a forward move: the robot stops at once
-  (E_STOP) and the brain runs the enforced "obstacle" action, ``back_off``.
+  (E_STOP) and the brain runs the enforced "obstacle" action (``behaviors.avoid``).
 
 A result is reported once the wheels stand still after the stop, so its distance
 includes the braking and the next motion starts from rest.
@@ -43,7 +43,6 @@ OUTCOMES = ("done", "timeout", "stalled", "obstacle")
 
 MOVE_TIMEOUT_S = 10.0  # [s] the thesis's X seconds for a step, by default
 TURN_TIMEOUT_S = 10.0  # [s]
-BACK_OFF_MM = 300.0  # [mm] the thesis's Y millimetres of the obstacle action
 _MAX_DHEAD_DEG = 170.0  # [deg] one DHEAD stays below 180 so its sense is unambiguous
 _REISSUE_AFTER_S = 0.5  # [s] a robot standing short of the goal this long is re-commanded
 _SIPS_TO_SEE_COMMAND = 2  # SIPs after a command before its effect is trusted
@@ -252,25 +251,10 @@ class BodyController:
             self.start_turn(deg, timeout_s)
             return self._run_to_end()
 
-    def back_off(self, mm: float = BACK_OFF_MM, timeout_s: float | None = None) -> MotionResult:
-        """The enforced "obstacle" action: reverse ``mm`` [mm], no obstacle check (the
-        front sonars still see what made us stop)."""
-        return self.move(-abs(mm), timeout_s, check_obstacle=False)
-
     def stop(self) -> None:
         """Abandon any motion and stop the wheels."""
         self._motion = None
         self._halt()
-
-    def set_velocity(self, mm_s: float, deg_s: float) -> None:
-        """Teleop: drive at ``mm_s`` [mm/s] while turning at ``deg_s`` [deg/s]; any
-        motion in progress is abandoned."""
-        self._motion = None
-        state = self._client.state
-        if state is not None:
-            self._send_limits(state.session)
-        self._client.send(cmd.vel(mm_s))
-        self._client.send(cmd.rvel(deg_s))
 
     # -- inside
     def _begin(self, kind: str, goal: float, timeout_s: float, check_obstacle: bool) -> None:

@@ -14,7 +14,10 @@ step rewards, this measures in one run:
   lambda; with exact "small backup" priorities and with figure 4's bound), next to
   a full replan of the changed model (best of 3), and its error against the exact
   values. The speedup divides the replan by the *mean* update, outliers included
-  (each update's best of 3 replays of the same change sequence).
+  (each update's best of 3 replays of the same change sequence);
+* the model-free baseline, tabular Q-learning (``QLearner``), replaying steps sampled
+  from the same model for a fixed number of epochs, with its error and policy
+  agreement against value iteration (pure Python, up to 300 states by default).
 
 Run: python scripts/bench_planning.py [--sizes 300,3000] [--json bench_planning.json]
 pymdptoolbox is a benchmark-only extra: pip install pymdptoolbox into the venv.
@@ -37,6 +40,7 @@ import scipy
 import scipy.sparse as sp
 
 from brain.learning.prioritized_sweeping import PrioritizedSweeper
+from brain.learning.q_learning import QLearner
 from brain.learning.transitions import TransitionCounts
 from brain.learning.value_iteration import value_iteration
 
@@ -49,6 +53,9 @@ THRESHOLD = 1e-3  # delta [value units]
 EXACT_THRESHOLD = 1e-8
 DENSE_LIMIT_BYTES = 1.0e9
 LOOP_LIMIT_STATES = 300
+Q_SAMPLES_PER_PAIR = 5  # logged steps per state-action pair the Q-learner replays
+Q_EPOCHS = 100  # replays of the sampled steps
+Q_LEARNING_RATE = 0.1
 
 
 def random_counts(n_states: int, seed: int) -> TransitionCounts:
@@ -228,6 +235,31 @@ def sweeping_updates(n_states: int, seed: int, changes: int, min_priority: float
     }
 
 
+def q_learning_baseline(T: sp.csr_matrix, n_states: int, plan, seed: int) -> dict:
+    """Q-learning on ``Q_SAMPLES_PER_PAIR`` steps per pair drawn from the model's own
+    probabilities, replayed ``Q_EPOCHS`` times in shuffled order."""
+    rng = np.random.default_rng(seed + 2)
+    states, actions, next_states = [], [], []
+    for row in range(T.shape[0]):
+        begin, end = T.indptr[row], T.indptr[row + 1]
+        if begin == end:
+            continue
+        drawn = rng.choice(T.indices[begin:end], size=Q_SAMPLES_PER_PAIR, p=T.data[begin:end])
+        states += [row % n_states] * Q_SAMPLES_PER_PAIR
+        actions += [row // n_states] * Q_SAMPLES_PER_PAIR
+        next_states += drawn.tolist()
+    rewards = np.zeros(len(states))
+    learner = QLearner(n_states, N_ACTIONS, goal_states=[GOAL], goal_value=GOAL_VALUE,
+                       learning_rate=Q_LEARNING_RATE, discount=DISCOUNT)
+    start = time.perf_counter()
+    largest = learner.train_logged(states, actions, rewards, next_states, Q_EPOCHS, rng)
+    seconds = time.perf_counter() - start
+    return {"ms": seconds * 1e3, "epochs": Q_EPOCHS, "steps": len(states),
+            "last_epoch_max_td_error": largest,
+            "max_abs_difference_to_vi": float(np.abs(learner.values - plan.values).max()),
+            "policy_agreement": float(np.mean(np.argmax(learner.q, axis=1) == plan.policy))}
+
+
 def bench_size(n_states: int, args) -> dict:
     print(f"\n== {n_states:,} states x {N_ACTIONS} actions ==", flush=True)
     counts = random_counts(n_states, args.seed)
@@ -280,6 +312,15 @@ def bench_size(n_states: int, args) -> dict:
         row["loop"] = {"status": f"skipped above {LOOP_LIMIT_STATES} states (pure Python, "
                                  f"~{n_states / LOOP_LIMIT_STATES:.0f}x the 300-state time)"}
 
+    if n_states <= args.q_learning_limit:
+        row["q_learning"] = q_learning_baseline(T, n_states, plan, args.seed)
+        q = row["q_learning"]
+        print(f"Q-learning (model-free baseline) {q['ms']:.0f} ms, {q['epochs']} epochs of "
+              f"{q['steps']:,} steps; error {q['max_abs_difference_to_vi']:.3f}, policy agreement "
+              f"{q['policy_agreement']:.2f}", flush=True)
+    else:
+        row["q_learning"] = {"status": f"skipped above {args.q_learning_limit} states (pure Python)"}
+
     if args.skip_mdptoolbox:
         row["mdptoolbox"] = {"status": "skipped (--skip-mdptoolbox)"}
     else:
@@ -308,14 +349,16 @@ def _mdptoolbox_text(result: dict) -> str:
 def print_table(rows: list[dict]) -> None:
     print("\nvalue iteration to convergence (delta 1e-3) [ms]")
     print(f"{'states':>8} | {'ours':>9} | {'sweeps':>6} | {'floor':>9} | {'ours/floor':>10} | "
-          f"{'dense':>8} | {'loop':>8} | pymdptoolbox run")
+          f"{'dense':>8} | {'loop':>8} | {'Q-learn':>8} | pymdptoolbox run")
     for row in rows:
         dense, loop, mdp = row["dense"].get("ms"), row["loop"].get("ms"), row["mdptoolbox"]
+        q = row["q_learning"].get("ms")
         mdp_text = f"{mdp['run_ms']:.2f}" if mdp.get("status") == "ok" else mdp["status"]
         print(f"{row['states']:>8,} | {row['vi_ms']:9.3f} | {row['vi_iterations']:>6} | "
               f"{row['floor_ms']:9.3f} | {row['vi_over_floor']:9.2f}x | "
               f"{'-' if dense is None else f'{dense:.1f}':>8} | "
-              f"{'-' if loop is None else f'{loop:.1f}':>8} | {mdp_text}")
+              f"{'-' if loop is None else f'{loop:.1f}':>8} | "
+              f"{'-' if q is None else f'{q:.0f}':>8} | {mdp_text}")
     print("\nprioritized sweeping after one changed count [ms], against a full replan")
     print(f"{'states':>8} | {'priorities':<22} | {'lambda':>6} | {'mean':>8} | {'median':>8} | "
           f"{'max':>8} | {'backups':>7} | {'replan':>9} | {'speedup':>8} | {'error':>6}")
@@ -342,6 +385,8 @@ def main() -> None:
     parser.add_argument("--mdptoolbox-memory-mb", type=int, default=2048)
     parser.add_argument("--mdptoolbox-timeout-s", type=float, default=60.0)
     parser.add_argument("--skip-mdptoolbox", action="store_true")
+    parser.add_argument("--q-learning-limit", type=int, default=LOOP_LIMIT_STATES,
+                        help="largest state count the Q-learning baseline runs on")
     parser.add_argument("--json", default="bench_planning.json")
     parser.add_argument("--mdptoolbox-worker", help=argparse.SUPPRESS)
     args = parser.parse_args()

@@ -151,7 +151,7 @@ def test_a_near_sonar_echo_ends_the_move_as_obstacle_and_back_off_follows(rig):
     assert result.distance_mm < 1000.0 - 166.0 - 250.0
     assert not client.state.moving
     assert robot.commands_named(cmd.E_STOP)
-    backed = controller.back_off(300.0)
+    backed = controller.move(-300.0, check_obstacle=False)
     assert backed.outcome == "done"
     assert backed.distance_mm == pytest.approx(-300.0, rel=0.01)
 
@@ -256,16 +256,6 @@ def test_a_pressed_estop_is_a_motors_error_not_a_timeout(rig):
     assert robot.odometry_pose == (0.0, 0.0, 0.0)
     robot.press_estop(False)
     assert controller.move(200.0).outcome == "done"
-
-
-@needs_fake
-def test_teleop_velocity_then_stop(rig):
-    robot, client, controller, _ = rig
-    controller.set_velocity(200.0, 10.0)
-    state = client.wait_for_state(lambda st: st.vel_mm_s > 190.0, 3.0)
-    assert state is not None and state.rot_vel_deg_s > 5.0
-    controller.stop()
-    assert client.wait_for_state(lambda st: not st.moving, 3.0) is not None
 
 
 @needs_fake
