@@ -23,6 +23,7 @@ from __future__ import annotations
 from behaviors.base import PRIORITY_AVOID, ActionResult, Behaviour, MotionRequest, Status
 from behaviors.escape import BodyShape, echo_points, sweep_is_clear
 from memory import names
+from memory.outcome import Outcome
 from memory.store import Memory
 
 # Pioneer 2 front ring: sonars 0-7 from left (90 deg) to right (-90 deg); 2-5 look ahead.
@@ -55,9 +56,9 @@ class AvoidObstacles(Behaviour):
         result = self.memory.latest(names.BODY_RESULT)
         if result is not None and result.value.request.request_id != self._handled_result_id:
             self._handled_result_id = result.value.request.request_id
-            if result.value.outcome not in ("stalled", "obstacle"):
+            if not result.value.outcome.blocked:
                 self._rear_blocked = False  # moved freely: the way back is open again
-            if result.value.outcome in ("stalled", "obstacle") and result.value.request.source != self.name:
+            if result.value.outcome.blocked and result.value.request.source != self.name:
                 return result.value.outcome
         motion = self.memory.latest(names.BODY_MOTION)
         if motion is not None and motion.value is not None and motion.value.moves_forward:
@@ -103,6 +104,6 @@ class AvoidObstacles(Behaviour):
     def on_result(self, result: ActionResult) -> None:
         if self.request is not None and result.request.request_id == self.request.request_id:
             self._handled_result_id = result.request.request_id
-            self._rear_blocked = result.outcome == "stalled"
+            self._rear_blocked = result.outcome is Outcome.STALLED
             self.request = None
             self.state = "watching"

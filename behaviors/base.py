@@ -12,6 +12,8 @@ import itertools
 from dataclasses import dataclass, field
 from enum import Enum
 
+from memory.outcome import Outcome
+
 _request_ids = itertools.count(1)
 
 
@@ -48,15 +50,24 @@ class MotionRequest:
     def moves_forward(self) -> bool:
         return self.distance_mm > 0.0
 
+    @property
+    def is_safety(self) -> bool:
+        """A safety wish (the enforced obstacle back-off): it out-ranks every task and
+        teleop wish, and the action it pre-empts ends as ``obstacle``."""
+        return self.priority >= PRIORITY_AVOID
+
 
 @dataclass(frozen=True)
 class ActionResult:
     request: MotionRequest
-    outcome: str  # "done", "timeout", "stalled", "obstacle" (pre-empted by avoidance), "stopped"
+    outcome: Outcome
     distance_mm: float  # achieved, by odometry
     rotation_deg: float
     started_s: float
     ended_s: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "outcome", Outcome(self.outcome))  # one vocabulary; refuses a stray word
 
 
 @dataclass(frozen=True)
@@ -79,8 +90,17 @@ class ActionSet:
 
 
 class Behaviour:
-    """Base: subclasses implement ``update`` (and optionally ``initialise``,
-    ``terminate``, ``on_result``); ``request`` holds the current motion wish."""
+    """Base: subclasses implement ``update`` (and optionally ``setup``,
+    ``initialise``, ``terminate``, ``shutdown``, ``on_result``); ``request`` holds
+    the current motion wish.
+
+    The lifecycle is py_trees': ``setup()`` once when the Brain takes the behaviour
+    on (acquire what it needs), ``initialise()`` when a tick finds it not running,
+    ``update()`` every tick (never blocks), ``terminate(new_status)`` when it stops
+    running, called *before* ``status`` changes (so it sees what it was, and what it
+    becomes), and ``shutdown()`` once when the Brain lets it go (release). A
+    behaviour pre-empted (its mode replaced) ends ``INVALID``; only one that failed
+    at its task ends ``FAILURE``."""
 
     def __init__(self, name: str) -> None:
         self.name = name
@@ -88,13 +108,19 @@ class Behaviour:
         self.request: MotionRequest | None = None
         self.reason = ""  # why it finished, for status reports
 
+    def setup(self) -> None:
+        pass
+
     def initialise(self) -> None:
         pass
 
     def update(self) -> Status:
         raise NotImplementedError
 
-    def terminate(self, status: Status) -> None:
+    def terminate(self, new_status: Status) -> None:
+        pass
+
+    def shutdown(self) -> None:
         pass
 
     def on_result(self, result: ActionResult) -> None:
@@ -103,15 +129,18 @@ class Behaviour:
     def tick(self) -> Status:
         if self.status is not Status.RUNNING:
             self.initialise()
-        self.status = self.update()
-        if self.status is not Status.RUNNING:
+        new_status = self.update()
+        if new_status is not Status.RUNNING:
             self.request = None
-            self.terminate(self.status)
-        return self.status
+            self.terminate(new_status)
+        self.status = new_status
+        return new_status
 
-    def stop(self, reason: str = "stopped") -> None:
+    def stop(self, new_status: Status = Status.INVALID, reason: str = "") -> None:
+        """End a running behaviour from outside: ``INVALID`` when pre-empted (the
+        default), ``FAILURE`` when it cannot go on (the camera went quiet)."""
         if self.status is Status.RUNNING:
-            self.reason = reason
-            self.status = Status.FAILURE
+            self.reason = reason or self.reason
             self.request = None
-            self.terminate(Status.FAILURE)
+            self.terminate(new_status)
+            self.status = new_status

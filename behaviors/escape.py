@@ -28,7 +28,8 @@ from typing import Mapping
 
 import numpy as np
 
-BLOCKED_OUTCOMES = ("stalled", "obstacle")
+from memory.outcome import BLOCKED_OUTCOMES
+
 SONAR_FAR_MM = 4900.0  # [mm] an echo at least this far is no echo (the Pioneer reports 5000)
 _SWEEP_DEG = 5.0  # [deg] the footprint is tested this often along a turn
 _SWEEP_MM = 50.0  # [mm] and along a drive

@@ -23,7 +23,7 @@ import logging
 import numpy as np
 
 from behaviors.base import ActionResult, ActionSet, Behaviour, Status
-from behaviors.escape import BLOCKED_OUTCOMES, BodyShape, WedgeWatch, clear_actions
+from behaviors.escape import BodyShape, WedgeWatch, clear_actions
 from behaviors.frontier import FrontierMap
 from memory import names
 
@@ -140,14 +140,14 @@ class Explore(Behaviour):
 
     def on_result(self, result: ActionResult) -> None:
         self.wedge.saw(result.outcome)
-        if result.outcome in BLOCKED_OUTCOMES:
+        if result.outcome.blocked:
             action = self._last_blocked = result.request.action
             self._wedge_tries[action] = self._wedge_tries.get(action, 0) + 1
         else:
             self._wedge_tries.clear()
             self._escaping = False
         if self.request is not None and result.request.request_id == self.request.request_id:
-            if self.map is not None and self._start_pose is not None and result.outcome in BLOCKED_OUTCOMES:
+            if self.map is not None and self._start_pose is not None and result.outcome.blocked:
                 self.map.block(self._start_pose, result.request.action)
             self.request = None
             self.done_steps += 1

@@ -21,6 +21,7 @@ from behaviors.base import ActionResult, ActionSet, Behaviour, Status
 from behaviors.picture import picture_before_action
 from memory import names
 from memory.clock import Clock
+from memory.staleness import Staleness
 from memory.store import Memory
 
 
@@ -37,10 +38,12 @@ class ActionSource(Protocol):
 
 class NavigateToGoal(Behaviour):
     def __init__(self, memory: Memory, clock: Clock, navigator: ActionSource, actions: ActionSet,
-                 max_actions: int, max_time_s: float, timeout_s: float, camera_stale_s: float = 3.0,
-                 settle_s: float = 0.0) -> None:
+                 max_actions: int, max_time_s: float, timeout_s: float,
+                 camera_staleness: Staleness | None = None, settle_s: float = 0.0) -> None:
         """``settle_s`` [s]: the picture localized on is taken this long after the
-        last action ended at the earliest (``behaviors.picture``, the recorder's rule)."""
+        last action ended at the earliest (``behaviors.picture``, the recorder's rule).
+        ``camera_staleness``: when no picture for too long ends the run (the
+        session's one rule; by default the camera's 3 s, counted from the start)."""
         super().__init__("navigate")
         self.memory = memory
         self.clock = clock
@@ -49,7 +52,7 @@ class NavigateToGoal(Behaviour):
         self.max_actions = max_actions
         self.max_time_s = max_time_s
         self.timeout_s = timeout_s
-        self.camera_stale_s = camera_stale_s
+        self.camera_staleness = camera_staleness or Staleness.of_camera(memory, clock)
         self.settle_s = settle_s
         self.actions_taken = 0
         self.started_s = 0.0
@@ -76,8 +79,7 @@ class NavigateToGoal(Behaviour):
         if self.elapsed_s > self.max_time_s:
             self.reason = f"gave up: {self.elapsed_s:.0f} s without reaching the goal"
             return Status.FAILURE
-        age = self.memory.age(names.CAMERA_FRAME)
-        if age is None and self.elapsed_s > self.camera_stale_s or age is not None and age > self.camera_stale_s:
+        if self.camera_staleness.is_stale(since_s=self.started_s):
             self.reason = "stopped: the camera delivers no pictures"
             return Status.FAILURE
         frame = self._fresh_frame()
@@ -99,6 +101,6 @@ class NavigateToGoal(Behaviour):
             self.request = None
             self.actions_taken += 1
             self.navigator.report(result.request.action, result.outcome)
-        elif result.request.source == "avoid" and self.status is Status.RUNNING and self.actions_taken:
+        elif result.request.is_safety and self.status is Status.RUNNING and self.actions_taken:
             # The enforced back-off moved the robot too: the belief must follow it.
             self.navigator.report(result.request.action, result.outcome)

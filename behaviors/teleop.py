@@ -56,5 +56,5 @@ class Teleop(Behaviour):
     def on_result(self, result: ActionResult) -> None:
         if self.request is not None and result.request.request_id == self.request.request_id:
             self.request = None
-        if result.request.source == self.name or result.request.source == "avoid":
+        if result.request.source == self.name or result.request.is_safety:
             self.last_result = result

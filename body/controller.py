@@ -11,7 +11,8 @@ endings are the thesis's (section 4.3.1):
   something);
 * ``obstacle``: the obstacle check (a callable, or the nearest front sonar closer
   than a threshold [mm]) fired during a forward move: the robot stops at once
-  (E_STOP) and the brain runs the enforced "obstacle" action (``behaviors.avoid``).
+  (E_STOP) and the brain runs the enforced "obstacle" action (``behaviors.avoid``);
+* ``stopped``: ``stop()`` ended it (the Brain pre-empting or halting).
 
 A result is reported once the wheels stand still after the stop, so its distance
 includes the braking and the next motion starts from rest.
@@ -22,6 +23,9 @@ command. The motion is non-blocking at heart (``start_move``/``start_turn`` then
 is summed from the headings seen at each poll, so poll at least every half turn's
 worth of time (the brain's 100 ms cycle is plenty). Every exit
 (any outcome, an exception, ``stop()``, the client's atexit hook) sends STOP.
+
+``start_action``/``poll_action``/``stop`` are the Brain's ``ActionBody``: the
+controller is the only code that commands the motors.
 
 If the link drops and comes back during a motion, the remaining part is commanded
 again in the new session; if the link gives up, ``poll`` raises ``LinkLostError``.
@@ -38,8 +42,9 @@ from body.arcos.sip import normalize_deg
 from body.client import PioneerClient, RobotState
 from body.errors import BodyError, LinkLostError, MotorsError
 from memory.clock import Clock
+from memory.outcome import BODY_OUTCOMES, Outcome
 
-OUTCOMES = ("done", "timeout", "stalled", "obstacle")
+OUTCOMES = (*BODY_OUTCOMES, Outcome.STOPPED)
 
 MOVE_TIMEOUT_S = 10.0  # [s] the thesis's X seconds for a step, by default
 TURN_TIMEOUT_S = 10.0  # [s]
@@ -51,14 +56,14 @@ _SETTLE_TIMEOUT_S = 3.0  # [s] longest wait for the wheels to stand after a stop
 
 @dataclass(frozen=True)
 class MotionResult:
-    outcome: str  # one of OUTCOMES
+    outcome: Outcome  # one of OUTCOMES
     distance_mm: float  # travelled along the start heading, by odometry, + forward
     rotation_deg: float  # turned, by odometry, + counter-clockwise (not wrapped)
     duration_s: float  # [s, clock] from the command to the end
 
     def __post_init__(self) -> None:
         if self.outcome not in OUTCOMES:
-            raise ValueError(f"motion outcome {self.outcome!r} is not one of {OUTCOMES}")
+            raise ValueError(f"motion outcome {self.outcome!r} is not one of {', '.join(OUTCOMES)}")
 
 
 ObstacleCheck = Callable[[RobotState], bool]
@@ -132,7 +137,7 @@ class _Motion:
     rotation_deg: float = 0.0
     last_theta_deg: float = 0.0
     last_sip: int = 0
-    outcome: str | None = None  # decided; the wheels are being stopped
+    outcome: Outcome | None = None  # decided; the wheels are being stopped
     ended_s: float = 0.0  # [s, clock] when the outcome was decided
 
 
@@ -220,16 +225,16 @@ class BodyController:
             and state.sip_count >= motion.command_mark + _SIPS_TO_SEE_COMMAND
         )
         if (seen and state.stalled) or self._stalled_since_command(motion, state):
-            return self._finish("stalled", state, now)
+            return self._finish(Outcome.STALLED, state, now)
         if motion.check_obstacle and self._obstacle_check is not None and self._obstacle_check(state):
-            return self._finish("obstacle", state, now)
+            return self._finish(Outcome.OBSTACLE, state, now)
         remaining = motion.goal - self._achieved(motion, state)
         tolerance = self.distance_tolerance_mm if motion.kind == "move" else self.angle_tolerance_deg
         if seen and not state.moving:
             if abs(remaining) <= tolerance:
-                return self._finish("done", state, now)
+                return self._finish(Outcome.DONE, state, now)
             if not state.motors_enabled and now - motion.start_s > self._motors_timeout_s:
-                self._halt()
+                self._brake(emergency=False)
                 raise MotorsError(
                     f"motors of the robot on {self._client.url} stay disabled: "
                     "switch the motors on (MOTORS button) and release the e-stop"
@@ -237,7 +242,7 @@ class BodyController:
             if now - motion.commanded_s > _REISSUE_AFTER_S:
                 self._recommand(motion, state, now)
         if now >= motion.deadline_s:
-            return self._finish("timeout", state, now)
+            return self._finish(Outcome.TIMEOUT, state, now)
         return None
 
     # -- blocking, built on the above
@@ -251,10 +256,30 @@ class BodyController:
             self.start_turn(deg, timeout_s)
             return self._run_to_end()
 
-    def stop(self) -> None:
-        """Abandon any motion and stop the wheels."""
-        self._motion = None
-        self._halt()
+    def stop(self, emergency: bool = False) -> None:
+        """Stop the wheels, with E_STOP when ``emergency``. A motion under way ends as
+        ``stopped``: ``poll()`` reports it, with what odometry achieved, once the
+        wheels stand still (the braking included)."""
+        motion, state = self._motion, self._client.state
+        if motion is None or state is None:
+            self._brake(emergency)
+            return
+        self._end(motion, Outcome.STOPPED, state, self._clock.now(), emergency)
+
+    # -- the Brain's ActionBody: one discrete action at a time
+    def start_action(self, distance_mm: float, rotation_deg: float, timeout_s: float) -> None:
+        """A turn when ``rotation_deg`` is set, else a move; the controller's own
+        obstacle reflex (E_STOP when a forward sonar is too near) watches forward
+        moves even between two Brain cycles."""
+        if rotation_deg:
+            self.start_turn(rotation_deg, timeout_s)
+        else:
+            self.start_move(distance_mm, timeout_s, check_obstacle=distance_mm > 0)
+
+    def poll_action(self) -> tuple[Outcome, float, float] | None:
+        """(outcome, distance_mm, rotation_deg) once the action has ended."""
+        result = self.poll()
+        return None if result is None else (result.outcome, result.distance_mm, result.rotation_deg)
 
     # -- inside
     def _begin(self, kind: str, goal: float, timeout_s: float, check_obstacle: bool) -> None:
@@ -336,22 +361,27 @@ class BodyController:
     def _achieved(self, motion: _Motion, state: RobotState) -> float:
         return self._distance(motion, state) if motion.kind == "move" else motion.rotation_deg
 
-    def _finish(self, outcome: str, state: RobotState, now: float) -> MotionResult | None:
+    def _finish(self, outcome: Outcome, state: RobotState, now: float) -> MotionResult | None:
         """The motion has its outcome: stop the wheels, and report once they stand
         still, so the result's distance includes the braking and the next motion
         starts from rest. An imminent collision brakes with E_STOP: from 400 mm/s at
         300 mm/s^2 the gentle stop alone needs ~270 mm, about the obstacle range."""
         motion = self._motion
         assert motion is not None
+        self._end(motion, outcome, state, now, emergency=outcome is Outcome.OBSTACLE)
+        return self._settled(motion, state, now)
+
+    def _end(self, motion: _Motion, outcome: Outcome, state: RobotState, now: float, emergency: bool) -> None:
         motion.outcome = outcome
         motion.command_mark = state.sip_count
         motion.ended_s = now
-        self._client.send(cmd.e_stop() if outcome == "obstacle" else cmd.stop())
-        return self._settled(motion, state, now)
+        self._brake(emergency)
 
     def _settled(self, motion: _Motion, state: RobotState, now: float) -> MotionResult | None:
-        at_rest = state.sip_count >= motion.command_mark + 1 and not state.moving
-        if motion.outcome == "done" or at_rest or now - motion.ended_s >= _SETTLE_TIMEOUT_S:
+        # A stop's robot that already stands needs no further SIP to prove it.
+        seen_since = state.sip_count >= motion.command_mark + 1 or motion.outcome is Outcome.STOPPED
+        at_rest = seen_since and not state.moving
+        if motion.outcome is Outcome.DONE or at_rest or now - motion.ended_s >= _SETTLE_TIMEOUT_S:
             self._motion = None
             assert motion.outcome is not None
             return MotionResult(
@@ -359,8 +389,8 @@ class BodyController:
             )
         return None
 
-    def _halt(self) -> None:
-        self._client.send(cmd.stop())
+    def _brake(self, emergency: bool) -> None:
+        self._client.send(cmd.e_stop() if emergency else cmd.stop())
 
     def _run_to_end(self) -> MotionResult:
         try:
@@ -371,4 +401,5 @@ class BodyController:
                 self._client.wait_for_sips(1, 0.2)
         finally:
             if self._motion is not None:
-                self.stop()
+                self._motion = None
+                self._brake(emergency=False)

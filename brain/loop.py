@@ -1,11 +1,16 @@
 """The Brain: a fixed-period cycle of named stages (thesis figure 12, ARIA's sync list).
 
-    sensors -> behaviours -> resolve -> body
+    sensors -> behaviours -> resolve -> body [-> the caller's stage]
 
 Sensor threads have already written their readings into Memory; each cycle the
 Brain ticks the safety behaviours and the current mode's behaviours, picks the
 strongest motion wish, and starts, pre-empts or polls the body's action. Nothing
-here blocks: a cycle that takes longer than the period is logged as an overrun.
+here blocks: a cycle that takes longer than the period is an overrun, logged and
+put in Memory (``brain.overrun``) with the stage that took longest and how long.
+
+The Brain owns its behaviours' lifecycle: ``setup()`` when it takes one on (the
+safety behaviours at once, a mode's when the mode starts), ``stop(INVALID)`` when a
+new mode pre-empts a running one, ``shutdown()`` when it lets one go.
 
 When a dataset recorder is attached (training), the picture taken before each
 action is the first camera frame newer than the end of the previous action plus
@@ -19,12 +24,14 @@ import logging
 from dataclasses import dataclass
 from typing import Callable, Protocol, Sequence
 
-from behaviors.base import PRIORITY_AVOID, ActionResult, Behaviour, MotionRequest, Status
+from behaviors.base import ActionResult, Behaviour, MotionRequest, Status
 from behaviors.picture import picture_before_action
 from behaviors.resolver import preempts, strongest_request
 from memory import names
 from memory.clock import Clock
 from memory.dataset import DatasetWriter, PendingRecord
+from memory.outcome import Outcome
+from memory.staleness import Staleness
 from memory.store import Memory
 
 log = logging.getLogger("brain")
@@ -35,11 +42,12 @@ class ActionBody(Protocol):
 
     def start_action(self, distance_mm: float, rotation_deg: float, timeout_s: float) -> None: ...
 
-    def poll_action(self) -> tuple[str, float, float] | None:
+    def poll_action(self) -> tuple[Outcome, float, float] | None:
         """(outcome, distance_mm, rotation_deg) once the action has ended."""
 
     def stop(self, emergency: bool = False) -> None:
-        """End the action; ``emergency``: brake as hard as the robot can."""
+        """End the action (its outcome: ``stopped``); ``emergency``: brake as hard as
+        the robot can."""
 
 
 @dataclass
@@ -59,7 +67,7 @@ class Brain:
         safety: Sequence[Behaviour] = (),
         period_s: float = 0.1,
         settle_s: float = 0.0,
-        camera_stale_s: float = 3.0,
+        camera_staleness: Staleness | None = None,
     ) -> None:
         self.clock = clock
         self.memory = memory
@@ -67,7 +75,7 @@ class Brain:
         self.safety = list(safety)
         self.period_s = period_s
         self.settle_s = settle_s  # wait this long after an action before the next picture counts
-        self.camera_stale_s = camera_stale_s  # no picture for this long: recording modes stop
+        self.camera_staleness = camera_staleness or Staleness.of_camera(memory, clock)  # recording modes stop
         self.mode = "idle"
         self.mode_behaviours: list[Behaviour] = []
         self.recorder: DatasetWriter | None = None
@@ -78,17 +86,27 @@ class Brain:
         self.results: list[ActionResult] = []
         self.result_listeners: list[Callable[[ActionResult], None]] = []
         self._stop_requested = False
+        for behaviour in self.safety:
+            behaviour.setup()
 
     # -- modes ---------------------------------------------------------------
     def set_mode(self, mode: str, behaviours: Sequence[Behaviour], recorder: DatasetWriter | None = None) -> None:
-        """Training, testing and teleop are exclusive: the old mode's behaviours stop."""
-        for behaviour in self.mode_behaviours:
-            behaviour.stop(f"mode changed to {mode}")
+        """Training, testing and teleop are exclusive: the new mode pre-empts the old
+        one, whose behaviours end INVALID and are shut down before the new ones are
+        set up."""
+        self._let_go(f"pre-empted: mode changed to {mode}")
         if self.running is not None and self.running.request.source not in {b.name for b in self.safety}:
             self.body.stop()
         self.mode = mode
         self.mode_behaviours = list(behaviours)
         self.recorder = recorder
+        for behaviour in self.mode_behaviours:
+            behaviour.setup()
+
+    def _let_go(self, reason: str) -> None:
+        for behaviour in self.mode_behaviours:
+            behaviour.stop(Status.INVALID, reason)
+            behaviour.shutdown()
 
     def mode_finished(self) -> bool:
         return bool(self.mode_behaviours) and all(
@@ -96,16 +114,38 @@ class Brain:
         ) and self.running is None
 
     # -- the cycle -------------------------------------------------------------
-    def cycle(self) -> None:
-        started = self.clock.now()
+    def cycle(self, on_cycle: Callable[[], None] | None = None) -> None:
+        """One cycle of the named stages; ``on_cycle`` runs last as a stage named
+        after the function (the daemon's ``control_commands``)."""
+        stage_s: dict[str, float] = {}
+        started = mark = self.clock.now()
         requests = self._stage_behaviours()
+        mark = self._timed(stage_s, "behaviours", mark)
         chosen = strongest_request(requests)
+        mark = self._timed(stage_s, "resolve", mark)
         self._stage_body(chosen)
+        mark = self._timed(stage_s, "body", mark)
         self.cycles += 1
-        elapsed = self.clock.now() - started
+        if on_cycle is not None:
+            on_cycle()
+            mark = self._timed(stage_s, getattr(on_cycle, "__name__", "on_cycle"), mark)
+        elapsed = mark - started
         if elapsed > self.period_s:
-            self.overruns += 1
-            log.warning("brain cycle %d overran: %.0f ms > %.0f ms", self.cycles, elapsed * 1e3, self.period_s * 1e3)
+            self._overran(elapsed, stage_s)
+
+    def _timed(self, stage_s: dict[str, float], stage: str, since_s: float) -> float:
+        now = self.clock.now()
+        stage_s[stage] = now - since_s
+        return now
+
+    def _overran(self, elapsed_s: float, stage_s: dict[str, float]) -> None:
+        self.overruns += 1
+        stage = max(stage_s, key=stage_s.get)
+        overrun = {"cycle": self.cycles, "cycle_ms": elapsed_s * 1e3, "period_ms": self.period_s * 1e3,
+                   "stage": stage, "stage_ms": stage_s[stage] * 1e3}
+        self.memory.put(names.BRAIN_OVERRUN, overrun)
+        log.warning("brain cycle %d overran: %.0f ms > %.0f ms; stage %s took %.0f ms", self.cycles,
+                    overrun["cycle_ms"], overrun["period_ms"], stage, overrun["stage_ms"])
 
     def _stage_behaviours(self) -> list[MotionRequest | None]:
         statuses = {}
@@ -123,7 +163,7 @@ class Brain:
         if self.running is not None:
             if preempts(chosen, self.running.request) and self.running.preempted_by is None:
                 self.running.preempted_by = chosen
-                self.body.stop(emergency=chosen.priority >= PRIORITY_AVOID)
+                self.body.stop(emergency=chosen.is_safety)
             ended = self.body.poll_action()
             if ended is not None:
                 self._finish(*ended)
@@ -132,19 +172,18 @@ class Brain:
             return
         if chosen.is_stop:
             self.body.stop()
-            self._deliver(ActionResult(chosen, "done", 0.0, 0.0, self.clock.now(), self.clock.now()))
+            self._deliver(ActionResult(chosen, Outcome.DONE, 0.0, 0.0, self.clock.now(), self.clock.now()))
             return
         pending = None
         if self.recorder is not None:
             frame = picture_before_action(self.memory, self.settle_s, self.last_action_end_s)
             if frame is None:
-                latest = self.memory.latest(names.CAMERA_FRAME)
-                waited = self.clock.now() - max(self.last_action_end_s, latest.timestamp if latest else -1e9)
-                if waited > self.camera_stale_s:
+                if self.camera_staleness.is_stale(since_s=self.last_action_end_s):
+                    waited = self.camera_staleness.silent_s(since_s=self.last_action_end_s)
                     reason = f"stopped: no picture from the camera for {waited:.0f} s"
                     log.warning("%s", reason)
                     for behaviour in self.mode_behaviours:
-                        behaviour.stop(reason)
+                        behaviour.stop(Status.FAILURE, reason)
                 return  # wait for the picture before the action
             pose = self.memory.latest(names.ROBOT_POSE)
             pending = self.recorder.begin(frame.deferred_value, frame.timestamp, pose.value if pose else (0.0, 0.0, 0.0))
@@ -152,11 +191,12 @@ class Brain:
         self.memory.put(names.BODY_MOTION, chosen)
         self.body.start_action(chosen.distance_mm, chosen.rotation_deg, chosen.timeout_s)
 
-    def _finish(self, outcome: str, distance_mm: float, rotation_deg: float) -> None:
+    def _finish(self, outcome: Outcome, distance_mm: float, rotation_deg: float) -> None:
         running = self.running
         assert running is not None
-        if running.preempted_by is not None and outcome in ("done", "stopped"):
-            outcome = "obstacle" if running.preempted_by.action == "obstacle" else "preempted"
+        outcome = Outcome(outcome)
+        if running.preempted_by is not None and outcome in (Outcome.DONE, Outcome.STOPPED):
+            outcome = Outcome.OBSTACLE if running.preempted_by.is_safety else Outcome.PREEMPTED
         now = self.clock.now()
         result = ActionResult(running.request, outcome, distance_mm, rotation_deg, running.started_s, now)
         if running.pending_record is not None and self.recorder is not None:
@@ -193,9 +233,7 @@ class Brain:
                     break
                 if max_cycles is not None and self.cycles >= max_cycles:
                     break
-                self.cycle()
-                if on_cycle is not None:
-                    on_cycle()
+                self.cycle(on_cycle)
                 next_cycle += self.period_s
                 delay = next_cycle - self.clock.now()
                 if delay < 0:
@@ -212,4 +250,13 @@ class Brain:
         self.body.stop()
         if self.running is not None:
             ended = self.body.poll_action()
-            self._finish(*(ended or ("stopped", 0.0, 0.0)))
+            self._finish(*(ended or (Outcome.STOPPED, 0.0, 0.0)))
+
+    def shutdown(self) -> None:
+        """The motors stopped, then every behaviour let go (``shutdown()``): the
+        Brain is done."""
+        self.halt()
+        self._let_go("the brain shut down")
+        self.mode, self.mode_behaviours = "idle", []
+        for behaviour in self.safety:
+            behaviour.shutdown()

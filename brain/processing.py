@@ -39,10 +39,10 @@ from brain.learning.place_recognition import AppearanceSettings, phog_part, same
 from brain.learning.pose_map import (MapInput, MapSettings, action_motions, build_pose_map, dead_reckoning,
                                      segments_of)
 from brain.learning.pose_model import PoseModel
-from brain.learning.pose_navigator import BLOCKED_OUTCOMES
 from brain.learning.states import METHODS, cluster_states, count_lattice_poses, estimate_cluster_count
 from brain.learning.transitions import TransitionCounts
 from memory.dataset import Dataset, DatasetError, Record, load_picture
+from memory.outcome import BLOCKED_OUTCOMES
 
 # progress(label, total) -> a context manager whose value is advance(n).
 Progress = Callable[[str, int], ContextManager[Callable[[int], None]]]

@@ -10,7 +10,6 @@ parts are chosen.
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -21,8 +20,6 @@ from behaviors.escape import BodyShape
 from behaviors.explore import Explore
 from behaviors.navigate import NavigateToGoal
 from behaviors.teleop import Teleop
-from body.arcos.commands import e_stop
-from body.arcos.sip import normalize_deg
 from body.client import PioneerClient
 from body.controller import BodyController
 from body.fakerobot import register_fake_robot, unregister_fake_robot
@@ -32,64 +29,12 @@ from brain.loop import Brain
 from memory import names
 from memory.clock import Clock, RealClock, VirtualClock
 from memory.dataset import DatasetWriter
+from memory.staleness import Staleness
 from memory.store import Memory
 from sensors.camera import Camera
 from sensors.integrator import CameraReader, RobotStateWriter
 
 log = logging.getLogger("brain.session")
-
-_STOP_SETTLE_S = 1.0  # [s] after a stop, wait at most this long for the wheels to stand still
-
-
-class BodyActions:
-    """The Brain's ``ActionBody`` over the body controller: one discrete action at a
-    time; a stop mid-action ends it as "stopped" with what odometry achieved."""
-
-    def __init__(self, controller: BodyController, client: PioneerClient, clock: Clock) -> None:
-        """The controller's own obstacle reflex (E_STOP when a forward sonar is too
-        near) ends a move as "obstacle" even between two Brain cycles; the avoid
-        behaviour then enforces the back-off."""
-        self.controller = controller
-        self.client = client
-        self.clock = clock
-        self._start_pose = None
-        self._stopped_at_s: float | None = None
-
-    def start_action(self, distance_mm: float, rotation_deg: float, timeout_s: float) -> None:
-        state = self.client.state
-        self._start_pose = state.pose if state else (0.0, 0.0, 0.0)
-        self._stopped_at_s = None
-        if rotation_deg:
-            self.controller.start_turn(rotation_deg, timeout_s)
-        else:
-            self.controller.start_move(distance_mm, timeout_s, check_obstacle=distance_mm > 0)
-
-    def _achieved(self) -> tuple[float, float]:
-        x0, y0, theta0 = self._start_pose
-        state = self.client.state
-        x, y, theta = state.pose if state else self._start_pose
-        heading = math.radians(theta0)
-        distance = (x - x0) * math.cos(heading) + (y - y0) * math.sin(heading)
-        return distance, normalize_deg(theta - theta0)
-
-    def poll_action(self) -> tuple[str, float, float] | None:
-        if self._stopped_at_s is not None:
-            state = self.client.state
-            if state is not None and state.moving and self.clock.now() - self._stopped_at_s < _STOP_SETTLE_S:
-                return None
-            self._stopped_at_s = None
-            return ("stopped", *self._achieved())
-        result = self.controller.poll()
-        if result is None:
-            return None
-        return result.outcome, result.distance_mm, result.rotation_deg
-
-    def stop(self, emergency: bool = False) -> None:
-        if self.controller.busy:
-            self._stopped_at_s = self.clock.now()
-        if emergency:
-            self.client.send(e_stop())
-        self.controller.stop()
 
 
 @dataclass
@@ -162,6 +107,7 @@ class RobotSession:
                                         max_bytes=int(config.daemon.memory_log_max_mb * 2**20),
                                         min_interval_s={names.CAMERA_FRAME: 1.0})
         self.memory = Memory(clock, log=self.memory_log, max_entries_by_name={names.CAMERA_FRAME: 8})
+        self.camera_staleness = Staleness.of_camera(self.memory, clock, config.camera.stale_after_s)
         self.actions = ActionSet.thesis(config.training.step_mm, config.training.turn_deg)
         self.arena: SimulatedArena | None = None
         self.client: PioneerClient | None = None
@@ -212,15 +158,15 @@ class RobotSession:
                                         turn_timeout_s=config.training.action_timeout_s)
             camera = open_camera(config.camera.source, self.clock, self.arena, config.sim.seed)
             self.camera_reader = CameraReader(camera, self.memory, self.clock, config.camera.fps,
-                                              config.camera.stale_after_s).start()
+                                              self.camera_staleness).start()
             self._closers.append(self.camera_reader.stop)
             self.avoid = AvoidObstacles(self.memory, config.training.obstacle_range_mm,
                                         config.training.obstacle_backoff_mm, config.training.action_timeout_s,
                                         shape=self.body_shape())
-            self.brain = Brain(self.clock, self.memory, BodyActions(controller, self.client, self.clock),
+            self.brain = Brain(self.clock, self.memory, controller,
                                safety=[self.avoid], period_s=config.daemon.cycle_period_s,
                                settle_s=min(0.3, 0.5 / config.camera.fps),
-                               camera_stale_s=config.camera.stale_after_s)
+                               camera_staleness=self.camera_staleness)
             self.memory.wait_newer(names.ROBOT_POSE, None, 5.0)
 
     def close(self) -> None:
@@ -228,7 +174,7 @@ class RobotSession:
         flushed: in that order."""
         with self.clock.participant():
             if self.brain is not None:
-                self.brain.halt()
+                self.brain.shutdown()
             if self.recorder is not None:
                 self.recorder.close()
                 self.recorder = None
@@ -300,7 +246,7 @@ class RobotSession:
         nav = self.config.navigation
         behaviour = NavigateToGoal(self.memory, self.clock, navigator, self.actions, nav.max_actions,
                                    nav.max_time_s, self.config.training.action_timeout_s,
-                                   self.config.camera.stale_after_s, settle_s=self.brain.settle_s)
+                                   self.camera_staleness, settle_s=self.brain.settle_s)
         self.brain.set_mode("testing", [behaviour])
         return behaviour
 

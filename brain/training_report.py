@@ -11,8 +11,8 @@ import bisect
 from typing import Sequence
 
 from memory.dataset import read_dataset
+from memory.outcome import BLOCKED_OUTCOMES
 
-BLOCKED = ("stalled", "obstacle")
 SHARES = (0.5, 0.9, 0.95)
 
 
@@ -20,7 +20,7 @@ def longest_blocked_run(outcomes: Sequence[str]) -> int:
     """The most consecutive blocked outcomes ("stalled", "obstacle")."""
     run = best = 0
     for outcome in outcomes:
-        run = run + 1 if outcome in BLOCKED else 0
+        run = run + 1 if outcome in BLOCKED_OUTCOMES else 0
         best = max(best, run)
     return best
 

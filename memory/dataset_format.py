@@ -14,6 +14,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from memory.outcome import BODY_OUTCOMES, Outcome
+
 LOG_FILE = "log.csv"
 LABELS_FILE = "labels.csv"
 PICTURES_DIR = "pictures"
@@ -31,9 +33,9 @@ LOG_COLUMNS = (
 # Datasets written before sessions were recorded (and by other robots): every
 # row belongs to session 0.
 LEGACY_LOG_COLUMNS = LOG_COLUMNS[:-1]
-KNOWN_OUTCOMES = ("done", "timeout", "stalled", "obstacle")
+KNOWN_OUTCOMES = tuple(BODY_OUTCOMES)
 # What the brain's own loop writes besides KNOWN_OUTCOMES (a stop, a preemption).
-WRITTEN_OUTCOMES = KNOWN_OUTCOMES + ("stopped", "preempted")
+WRITTEN_OUTCOMES = tuple(Outcome)
 
 
 class DatasetError(Exception):

@@ -10,3 +10,4 @@ BODY_RESULT = "body.result"  # ActionResult of the last finished action
 BEHAVIOUR_STATUS = "behaviour.status"  # {behaviour name: status name}
 LOCALIZATION = "navigation.localization"  # the navigator's latest state estimate
 DATASET_SIZE = "training.dataset_size"  # records in the dataset being written
+BRAIN_OVERRUN = "brain.overrun"  # dict: cycle, cycle_ms, period_ms, and the stage that took longest, stage_ms

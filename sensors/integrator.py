@@ -12,6 +12,7 @@ import threading
 
 from memory import names
 from memory.clock import Clock
+from memory.staleness import Staleness
 from memory.store import Memory
 from sensors.camera import Camera, CameraError
 
@@ -22,12 +23,12 @@ class CameraReader:
     """Reads the camera at ``fps`` frames per second of the clock."""
 
     def __init__(self, camera: Camera, memory: Memory, clock: Clock, fps: float,
-                 stale_after_s: float = 3.0, retry_s: float = 1.0) -> None:
+                 staleness: Staleness | None = None, retry_s: float = 1.0) -> None:
         self.camera = camera
         self.memory = memory
         self.clock = clock
         self.period_s = 1.0 / fps
-        self.stale_after_s = stale_after_s
+        self.staleness = staleness or Staleness.of_camera(memory, clock)
         self.retry_s = retry_s
         self.frames = 0
         self.errors = 0
@@ -47,8 +48,7 @@ class CameraReader:
                 timestamp, image = read()
             except CameraError as exc:
                 self.errors += 1
-                age = self.memory.age(names.CAMERA_FRAME)
-                if age is None or age > self.stale_after_s:
+                if self.staleness.is_stale():
                     self.memory.put(names.CAMERA_STATUS, f"stale: {exc}")
                     log.warning("camera: %s", exc)
                 self.clock.wait_for(self._stop.is_set, self.retry_s)

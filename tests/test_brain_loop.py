@@ -193,7 +193,6 @@ def test_training_stops_when_the_camera_goes_quiet(tmp_path):
     memory = Memory(clock)
     with clock.participant():
         brain, body, _ = make_brain(clock, memory)
-        brain.camera_stale_s = 3.0
         memory.put(names.CAMERA_FRAME, np.zeros((8, 8, 3), np.uint8))  # one picture, then nothing
         explore = Explore(ActionSet.thesis(), steps=20, seed=3, timeout_s=10.0)
         with DatasetWriter(tmp_path) as writer:

@@ -20,6 +20,7 @@ from body.errors import BodyError, LinkLostError, MotorsError
 from body.fakerobot import register_fake_robot, unregister_fake_robot
 from body.world import SONAR_MAX_RANGE_MM, EmptyWorld
 from memory.clock import RealClock, VirtualClock
+from memory.outcome import Outcome
 
 ROBOT_PORT = os.environ.get("ROBOT_PORT")
 needs_fake = pytest.mark.skipif(ROBOT_PORT is not None, reason="needs the fake robot's test worlds")
@@ -256,6 +257,48 @@ def test_a_pressed_estop_is_a_motors_error_not_a_timeout(rig):
     assert robot.odometry_pose == (0.0, 0.0, 0.0)
     robot.press_estop(False)
     assert controller.move(200.0).outcome == "done"
+
+
+def _poll_until_ended(client, controller, wait_s: float = 10.0):
+    for _ in range(int(wait_s / 0.05)):
+        ended = controller.poll_action()
+        if ended is not None:
+            return ended
+        client.wait_for_sips(1, 0.2)
+    raise AssertionError("the action never ended")
+
+
+def test_a_stop_mid_move_ends_it_as_stopped_with_the_odometry_of_the_braking_too(rig):
+    robot, client, controller, _ = rig
+    controller.start_action(2000.0, 0.0, timeout_s=10.0)
+    client.wait_for_state(lambda st: st.x_mm > 300.0, 5.0)
+    controller.stop()
+    assert controller.busy
+    outcome, distance_mm, rotation_deg = _poll_until_ended(client, controller)
+    assert outcome is Outcome.STOPPED and not controller.busy
+    assert not client.state.moving
+    assert 300.0 < distance_mm < 2000.0
+    assert distance_mm == pytest.approx(client.state.x_mm, abs=1.0)
+    assert rotation_deg == pytest.approx(0.0, abs=0.5)
+
+
+@needs_fake
+def test_an_emergency_stop_brakes_with_e_stop_and_still_reports_the_turn_so_far(rig):
+    robot, client, controller, _ = rig
+    controller.start_action(0.0, 90.0, timeout_s=10.0)
+    client.wait_for_state(lambda st: st.theta_deg > 20.0, 5.0)
+    controller.stop(emergency=True)
+    outcome, distance_mm, rotation_deg = _poll_until_ended(client, controller)
+    assert outcome == "stopped"
+    assert robot.commands_named(cmd.E_STOP)
+    assert 20.0 < rotation_deg < 90.0
+    assert rotation_deg == pytest.approx(client.state.theta_deg, abs=0.5)
+
+
+def test_a_stop_with_nothing_under_way_only_stops_the_wheels(rig):
+    _robot, client, controller, _ = rig
+    controller.stop()
+    assert not controller.busy and controller.poll_action() is None
 
 
 @needs_fake
