@@ -13,7 +13,8 @@ uniformly at random, with the same localization and goal test.
 
 from __future__ import annotations
 
-from typing import Protocol
+from concurrent.futures import Future
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -37,17 +38,25 @@ class ActionSource(Protocol):
 
 
 class NavigateToGoal(Behaviour):
-    def __init__(self, memory: Memory, clock: Clock, navigator: ActionSource, actions: ActionSet,
+    def __init__(self, memory: Memory, clock: Clock, navigator: ActionSource | None, actions: ActionSet,
                  max_actions: int, max_time_s: float, timeout_s: float,
-                 camera_staleness: Staleness | None = None, settle_s: float = 0.0) -> None:
+                 camera_staleness: Staleness | None = None, settle_s: float = 0.0,
+                 prepare: Callable[[], ActionSource] | None = None,
+                 background: Callable[[Callable[[], ActionSource]], Future] | None = None) -> None:
         """``settle_s`` [s]: the picture localized on is taken this long after the
         last action ended at the earliest (``behaviors.picture``, the recorder's rule).
         ``camera_staleness``: when no picture for too long ends the run (the
-        session's one rule; by default the camera's 3 s, counted from the start)."""
+        session's one rule; by default the camera's 3 s, counted from the start).
+        Without a ``navigator``, ``setup()`` hands ``prepare`` (loading a model,
+        planning the goal: slow) to ``background`` and ``update()`` waits for it, so
+        the cycle never blocks; the run's clock starts when the navigator is ready."""
         super().__init__("navigate")
         self.memory = memory
         self.clock = clock
         self.navigator = navigator
+        self._prepare = prepare
+        self._background = background
+        self._pending: Future | None = None
         self.actions = actions
         self.max_actions = max_actions
         self.max_time_s = max_time_s
@@ -58,10 +67,33 @@ class NavigateToGoal(Behaviour):
         self.started_s = 0.0
         self.last_localization = None
 
+    def setup(self) -> None:
+        if self.navigator is None and self._pending is None and self._prepare is not None:
+            self._pending = self._background(self._prepare)
+
+    def shutdown(self) -> None:
+        if self._pending is not None:
+            self._pending.cancel()
+            self._pending = None
+
     def initialise(self) -> None:
         self.started_s = self.clock.now()
         self.actions_taken = 0
         self.reason = ""
+
+    def _navigator_ready(self) -> bool:
+        """False while the navigator is being prepared; raises what preparing raised."""
+        if self.navigator is not None:
+            return True
+        if self._pending is None:
+            raise RuntimeError("no navigator: neither given nor being prepared")
+        if not self._pending.done():
+            self.reason = "preparing: loading the model and planning the goal"
+            return False
+        pending, self._pending = self._pending, None
+        self.navigator = pending.result()
+        self.initialise()
+        return True
 
     @property
     def elapsed_s(self) -> float:
@@ -73,6 +105,12 @@ class NavigateToGoal(Behaviour):
     def update(self) -> Status:
         if self.request is not None:
             return Status.RUNNING
+        try:
+            if not self._navigator_ready():
+                return Status.RUNNING
+        except Exception as exc:  # the model or the goal would not load: this run fails, the brain goes on
+            self.reason = f"cannot navigate: {exc}"
+            return Status.FAILURE
         if self.actions_taken >= self.max_actions:
             self.reason = f"gave up: {self.actions_taken} actions without reaching the goal"
             return Status.FAILURE

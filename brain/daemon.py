@@ -5,9 +5,14 @@ only validates requests and queues them; the loop picks them up between cycles, 
 no command ever races the Brain. SIGTERM/SIGINT only set a flag; the loop then
 stops the motors, flushes Memory, closes the port and returns exit status 0.
 systemd hears READY once the robot is connected and a WATCHDOG ping every half
-watchdog interval while the loop lives. A daemon serves people, so it always runs
-on wall-clock time, the simulator included (simulated time is for ``brain demo`` and
-``--standalone`` runs).
+watchdog interval while the loop lives (``WatchdogPinger``, on the daemon's clock).
+A daemon serves people, so it always runs on wall-clock time, the simulator included
+(simulated time is for ``brain demo`` and ``--standalone`` runs).
+
+Every command goes through the same session methods the standalone commands use
+(``RobotSession.navigate``, ``teleop_key``, ...); what can take long (loading a
+model, planning its goal) runs on the session's worker thread, so the loop keeps
+its period.
 """
 
 from __future__ import annotations
@@ -15,15 +20,14 @@ from __future__ import annotations
 import logging
 import queue
 import threading
-import time
 from dataclasses import dataclass, field
 
 from brain.config import BrainConfig
 from brain.control import ControlServer
 from brain.session import RobotSession
 from brain.signals import ShutdownSignals
-from brain.systemd import SystemdNotifier
-from memory.clock import RealClock
+from brain.systemd import SystemdNotifier, WatchdogPinger
+from memory.clock import Clock, RealClock
 
 log = logging.getLogger("brain.daemon")
 
@@ -39,12 +43,15 @@ class QueuedCommand:
 
 class BrainDaemon:
     def __init__(self, config: BrainConfig, session: RobotSession | None = None,
-                 notifier: SystemdNotifier | None = None) -> None:
+                 notifier: SystemdNotifier | None = None, clock: Clock | None = None) -> None:
+        """``clock``: wall-clock time (default: a ``RealClock``): the session it
+        builds and the watchdog's pings go by it (systemd counts real seconds)."""
         self.config = config
         self.session = session
+        self.clock = clock or RealClock()
         self.notifier = notifier or SystemdNotifier()
+        self.watchdog = WatchdogPinger(self.notifier, self.clock)
         self._commands: queue.Queue[QueuedCommand] = queue.Queue()
-        self._teleop = None
         self._quit = False
 
     # -- the socket thread's side ----------------------------------------------------
@@ -76,30 +83,24 @@ class BrainDaemon:
             explore = session.start_training(int(request.get("steps", 100)), request.get("dataset"))
             return {"mode": "training", "steps": explore.steps, "dataset": str(session.recorder.folder)}
         if name == "train":
-            self._teleop = session.start_teleop(record=True, dataset=request.get("dataset"))
+            session.start_teleop(record=True, dataset=request.get("dataset"))
             return {"mode": "teleop", "recording": True, "dataset": str(session.recorder.folder)}
         if name == "navigate":
-            from brain.navigators import load_goal_picture, model_folder_of, open_navigator
-
-            model = model_folder_of(self.config, request.get("model"))
-            goal, notice = load_goal_picture(request["goal"], model)
-            if notice:
-                log.warning("%s", notice)
-            navigator = open_navigator(self.config, model, request.get("planner"))
-            navigator.set_goal_picture(goal)
-            session.start_navigation(navigator)
-            reply = {"mode": "testing", "goal": request["goal"], "model": str(model)}
-            return {**reply, "notice": notice} if notice else reply
+            started = session.navigate(request["goal"], request.get("model"), request.get("planner"),
+                                       in_background=True)
+            if started.notice:
+                log.warning("%s", started.notice)
+            reply = {"mode": "testing", "goal": request["goal"], "model": str(started.model_folder)}
+            return {**reply, "notice": started.notice} if started.notice else reply
         if name == "teleop":
-            key = request["key"]
-            if self._teleop is None or session.brain.mode != "teleop":
-                self._teleop = session.start_teleop(record=False)
-            if key == "record":
-                session.set_recording(not session.brain.recorder)
-                return {"recording": bool(session.brain.recorder)}
-            self._teleop.command(key)
-            return {"key": key}
+            return session.teleop_key(request["key"])
         raise ValueError(f"unknown command {name!r}")
+
+    def control_commands(self) -> None:
+        """The daemon's stage of the Brain's cycle: the queued commands, then the
+        watchdog's ping when due."""
+        self._drain_commands()
+        self.watchdog.poll()
 
     def _drain_commands(self) -> None:
         while True:
@@ -121,7 +122,7 @@ class BrainDaemon:
         server = ControlServer(self.config.daemon.socket, self.handle).claim()
         try:
             if self.session is None:
-                self.session = RobotSession(self.config, clock=RealClock(), log_memory=True)
+                self.session = RobotSession(self.config, clock=self.clock, log_memory=True)
             self._run_session(self.session, server)
         finally:
             server.close()
@@ -135,22 +136,13 @@ class BrainDaemon:
                 session.close()  # whatever did open (the port, the camera) is released
                 raise
             server.start()
-            clock = session.clock
-            ping_every_s = self.notifier.watchdog_interval_s()
-            last_ping = [time.monotonic()]  # systemd's watchdog counts wall-clock time
-
-            def on_cycle() -> None:
-                self._drain_commands()
-                if ping_every_s and time.monotonic() - last_ping[0] >= ping_every_s:
-                    self.notifier.watchdog()
-                    last_ping[0] = time.monotonic()
-
             self.notifier.ready()
             self.notifier.status(f"connected to {self.config.robot.port}")
             log.info("robot-brain running; control socket %s", self.config.daemon.socket)
             try:
-                with clock.participant():
-                    session.brain.run(until=lambda: signals.requested or self._quit, on_cycle=on_cycle)
+                with session.clock.participant():
+                    session.brain.run(until=lambda: signals.requested or self._quit,
+                                      on_cycle=self.control_commands)
             finally:
                 self.notifier.stopping()
                 server.close()

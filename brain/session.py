@@ -10,6 +10,9 @@ parts are chosen.
 from __future__ import annotations
 
 import logging
+import os
+import threading
+from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -35,6 +38,13 @@ from sensors.camera import Camera
 from sensors.integrator import CameraReader, RobotStateWriter
 
 log = logging.getLogger("brain.session")
+
+
+@dataclass(frozen=True)
+class NavigationStart:
+    behaviour: NavigateToGoal
+    model_folder: Path
+    notice: str | None  # about the goal picture (scaled down), or None
 
 
 @dataclass
@@ -115,6 +125,8 @@ class RobotSession:
         self.brain: Brain | None = None
         self.avoid: AvoidObstacles | None = None
         self.recorder: DatasetWriter | None = None
+        self.teleop: Teleop | None = None
+        self._workers: list[threading.Thread] = []  # slow work off the loop thread
         self._record_truth = record_truth
         self._closers: list[Callable[[], None]] = []
         self._owner = None  # the opening thread's clock participation
@@ -184,6 +196,8 @@ class RobotSession:
                     closer()
                 except Exception as exc:  # keep closing the rest
                     log.warning("while closing: %s", exc)
+        while self._workers:  # a model half loaded is waited for, then dropped
+            self.clock.join(self._workers.pop(), timeout=60.0)
         if self.memory_log is not None:
             self.memory_log.close()
         owner, self._owner = self._owner, None
@@ -234,21 +248,79 @@ class RobotSession:
                             f"({reason}); what it recorded stays in the dataset")
 
     def start_teleop(self, record: bool, dataset: str | Path | None = None) -> Teleop:
-        teleop = Teleop(self.actions, self.config.training.action_timeout_s)
-        self.brain.set_mode("teleop", [teleop], recorder=self._open_recorder(dataset) if record else None)
-        return teleop
+        self.teleop = Teleop(self.actions, self.config.training.action_timeout_s)
+        self.brain.set_mode("teleop", [self.teleop], recorder=self._open_recorder(dataset) if record else None)
+        return self.teleop
 
     def set_recording(self, record: bool, dataset: str | Path | None = None) -> None:
         self.brain.recorder = self._open_recorder(dataset) if record else None
 
-    def start_navigation(self, navigator) -> NavigateToGoal:
-        """Testing mode towards the goal already set on ``navigator``."""
+    def teleop_key(self, key: str, dataset: str | Path | None = None) -> dict:
+        """One key of the teleop console, from the daemon's socket or this process's
+        console alike: ``record`` toggles recording (into ``dataset``), any other key
+        is a teleop command; teleop starts (not recording) unless it drives already."""
+        if self.teleop is None or self.brain.mode != "teleop":
+            self.start_teleop(record=False)
+        if key == "record":
+            self.set_recording(not self.brain.recorder, dataset)
+            return {"recording": bool(self.brain.recorder)}
+        self.teleop.command(key)
+        return {"key": key}
+
+    def start_navigation(self, navigator=None, prepare: Callable[[], object] | None = None) -> NavigateToGoal:
+        """Testing mode towards the goal already set on ``navigator``; or, given
+        ``prepare`` instead, on the navigator it returns, prepared on a worker thread
+        while the Brain cycles on (the behaviour waits for it)."""
         nav = self.config.navigation
         behaviour = NavigateToGoal(self.memory, self.clock, navigator, self.actions, nav.max_actions,
                                    nav.max_time_s, self.config.training.action_timeout_s,
-                                   self.camera_staleness, settle_s=self.brain.settle_s)
+                                   self.camera_staleness, settle_s=self.brain.settle_s, prepare=prepare,
+                                   background=None if prepare is None else self.in_background)
         self.brain.set_mode("testing", [behaviour])
         return behaviour
+
+    def navigate(self, goal: str | os.PathLike | None, model: str | os.PathLike | None = None,
+                 planner: str | None = None, in_background: bool = False) -> "NavigationStart":
+        """``brain navigate``'s one path, standalone and in the daemon: testing mode
+        towards the goal picture file ``goal`` (None: a picture the camera takes now)
+        with the navigator of ``model`` (default: the config's). The goal picture is
+        checked here (a wrong size raises ``GoalPictureError``); loading the model and
+        planning the goal can take long: ``in_background`` (the daemon) does them off
+        the loop thread."""
+        from brain.navigators import fit_goal_picture, load_goal_picture, model_folder_of, open_navigator
+
+        folder = model_folder_of(self.config, model)
+        if goal is None:
+            picture, notice = fit_goal_picture(self.take_picture(), f"camera {self.config.camera.source}", folder)
+        else:
+            picture, notice = load_goal_picture(goal, folder)
+
+        def prepare():
+            navigator = open_navigator(self.config, folder, planner)
+            navigator.set_goal_picture(picture)
+            return navigator
+
+        behaviour = self.start_navigation(prepare=prepare) if in_background else self.start_navigation(prepare())
+        return NavigationStart(behaviour, folder, notice)
+
+    def in_background(self, work: Callable[[], object]) -> Future:
+        """Run ``work`` on a worker thread of the clock; its future holds the result.
+        On wall-clock time the loop cycles on meanwhile; on simulated time the world
+        stands still while it computes (a clock participant), so a run does not
+        depend on how long the work takes."""
+        future: Future = Future()
+
+        def run() -> None:
+            if not future.set_running_or_notify_cancel():
+                return
+            try:
+                future.set_result(work())
+            except BaseException as exc:  # handed to whoever waits for the result
+                future.set_exception(exc)
+
+        self._workers = [t for t in self._workers if t.is_alive()]
+        self._workers.append(self.clock.start_thread(run, "brain-worker"))
+        return future
 
     def stop_mode(self) -> None:
         self.brain.set_mode("idle", [])

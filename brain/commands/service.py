@@ -177,23 +177,15 @@ def navigate(config_path, socket_path, standalone, goal, goal_now, model, planne
             request["planner"] = planner
         click.echo(f"navigation started: {json.dumps(_ask_daemon(config, socket_path, request))}")
         return
-    from brain.navigators import fit_goal_picture, load_goal_picture, model_folder_of, open_navigator
     from brain.session import RobotSession
 
     _refuse_if_a_daemon_drives(config, socket_path)
     config = with_world(config)
-    navigator = open_navigator(config, model, planner)
-    folder = model_folder_of(config, model)
-    notice = None
-    if not goal_now:
-        picture, notice = load_goal_picture(goal, folder)
     with RobotSession(config) as session:
-        if goal_now:
-            picture, notice = fit_goal_picture(session.take_picture(), f"camera {config.camera.source}", folder)
-        if notice:
-            click.echo(notice, err=True)
-        navigator.set_goal_picture(picture)
-        behaviour = session.start_navigation(navigator)
+        started = session.navigate(None if goal_now else goal, model, planner)
+        if started.notice:
+            click.echo(started.notice, err=True)
+        behaviour = started.behaviour
         _run_standalone(session, "navigating (actions)", config.navigation.max_actions,
                         lambda: behaviour.actions_taken)
         click.echo(f"{behaviour.status.value}: {behaviour.reason}")
@@ -222,19 +214,15 @@ def stop(config_path, socket_path, standalone):
 
 
 class StandaloneTeleopLink:
-    """The teleop console's link to a session in this process."""
+    """The teleop console's link to a session in this process: the keys take the
+    daemon's path (``RobotSession.teleop_key``)."""
 
-    def __init__(self, session, teleop, dataset: str | None = None) -> None:
+    def __init__(self, session, dataset: str | None = None) -> None:
         self.session = session
-        self.teleop = teleop
         self.dataset = dataset
 
     def send(self, key: str) -> dict:
-        if key == "record":
-            self.session.set_recording(not self.session.brain.recorder, self.dataset)
-            return {"ok": True, "result": {"recording": bool(self.session.brain.recorder)}}
-        self.teleop.command(key)
-        return {"ok": True, "result": {"key": key}}
+        return {"ok": True, "result": self.session.teleop_key(key, self.dataset)}
 
     def status(self) -> dict:
         return self.session.status()
@@ -249,7 +237,7 @@ def _standalone_teleop(config: BrainConfig, record: bool, dataset: str | None) -
         teleop = session.start_teleop(record=record, dataset=dataset)
         loop = threading.Thread(target=session.run_mode, name="brain-loop", daemon=True)
         loop.start()
-        main_console(StandaloneTeleopLink(session, teleop, dataset))
+        main_console(StandaloneTeleopLink(session, dataset))
         teleop.command("quit")
         loop.join(timeout=5.0)
     finally:
