@@ -202,11 +202,12 @@ def stop(config_path, socket_path, standalone):
     config = load_config(config_path)
     if standalone:
         from body.client import PioneerClient
-        from body.arcos import commands
+        from body.controller import BodyController
 
         _refuse_if_a_daemon_drives(config, socket_path)
-        with PioneerClient(config.robot.port, RealClock(), config.robot.params, config.robot.baud) as client:
-            client.send(commands.stop())
+        clock = RealClock()
+        with PioneerClient(config.robot.port, clock, config.robot.params, config.robot.baud) as client:
+            BodyController(client, clock).stop()
         click.echo(f"sent STOP to {config.robot.port}")
         return
     _ask_daemon(config, socket_path, {"command": "stop"})
