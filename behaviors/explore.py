@@ -62,6 +62,7 @@ class Explore(Behaviour):
         self._wedge_tries: dict[str, int] = {}  # action -> times blocked in the present wedge
         self._escaping = False
         self._last_blocked: str | None = None  # the action of the last blocked outcome
+        self._last_blocked_safety = False  # ... and it was the safety back-off
         self.map = FrontierMap(actions.steps, step_mm, turn_deg, memory_pictures=memory_pictures) if strategy == "frontier" else None
         self._origin_set = False
         self._start_pose = None  # odometry when the present request was chosen
@@ -87,7 +88,7 @@ class Explore(Behaviour):
             self._escaping = True
             self.wedge.escapes += 1
         forward = [n for n, (distance, _) in self.actions.steps.items() if distance > 0]
-        if self._last_blocked == "obstacle" and forward and not self._wedge_tries.get(forward[0]):
+        if self._last_blocked_safety and forward and not self._wedge_tries.get(forward[0]):
             return forward[0]  # the back-off stalled: something behind; gain room ahead before turning
         clear = self._clear()
         # Turn after a blocked drive, drive after a blocked turn: the other kind of motion is the one
@@ -142,6 +143,7 @@ class Explore(Behaviour):
         self.wedge.saw(result.outcome)
         if result.outcome.blocked:
             action = self._last_blocked = result.request.action
+            self._last_blocked_safety = result.request.is_safety
             self._wedge_tries[action] = self._wedge_tries.get(action, 0) + 1
         else:
             self._wedge_tries.clear()

@@ -95,7 +95,7 @@ class Brain:
         one, whose behaviours end INVALID and are shut down before the new ones are
         set up."""
         self._let_go(f"pre-empted: mode changed to {mode}")
-        if self.running is not None and self.running.request.source not in {b.name for b in self.safety}:
+        if self.running is not None and not self.running.request.is_safety:
             self.body.stop()
         self.mode = mode
         self.mode_behaviours = list(behaviours)
