@@ -240,7 +240,6 @@ class PioneerClient:
         self._state: RobotState | None = None
         self._link = LinkState(LinkStatus.CLOSED, "not connected yet", clock.now(), 0)
         self._state_listeners: list[Callable[[RobotState], None]] = []
-        self._link_listeners: list[Callable[[LinkState], None]] = []
         self._closing = False
         self._last_sent_s = clock.now()
         self._last_sip_s = clock.now()
@@ -358,10 +357,6 @@ class PioneerClient:
         function that removes it. A listener must return quickly and never wait."""
         self._state_listeners.append(listener)
         return lambda: self._state_listeners.remove(listener) if listener in self._state_listeners else None
-
-    def add_link_listener(self, listener: Callable[[LinkState], None]) -> Callable[[], None]:
-        self._link_listeners.append(listener)
-        return lambda: self._link_listeners.remove(listener) if listener in self._link_listeners else None
 
     def send(self, frame: bytes) -> bool:
         """Write one command packet; False (nothing written) while the link is down
@@ -659,11 +654,6 @@ class PioneerClient:
 
     def _notify_link(self) -> None:
         self._clock.notify()
-        for listener in list(self._link_listeners):
-            try:
-                listener(self._link)
-            except Exception:
-                _log.exception("robot link listener %r failed", listener)
 
     def _close_port(self) -> None:
         with self._write_lock:

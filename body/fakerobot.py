@@ -419,11 +419,6 @@ class FakePioneer:
                 self.drive.halt()
                 self.motors_enabled = False
 
-    def plug_in(self) -> None:
-        with self.lock:
-            self._plugged = True
-            self._plug_in_at_s = None
-
     # -- the cable
     def plug(self, url: str) -> CableLink:
         """A port opens on the robot's cable (the URL handler's ``open``)."""

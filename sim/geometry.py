@@ -128,9 +128,3 @@ def convex_polygons_overlap(p: np.ndarray, q: np.ndarray) -> bool:
         if np.any((proj_p.max(axis=0) < proj_q.min(axis=0) - _EPS) | (proj_q.max(axis=0) < proj_p.min(axis=0) - _EPS)):
             return False
     return True
-
-
-def regular_polygon(center: Sequence[float], radius_mm: float, sides: int = 8) -> np.ndarray:
-    """A regular ``sides``-gon around ``center``, ccw, first corner on +x."""
-    k = np.arange(sides) * (2.0 * np.pi / sides)
-    return np.column_stack([center[0] + radius_mm * np.cos(k), center[1] + radius_mm * np.sin(k)])

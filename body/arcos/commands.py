@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from body.arcos.packet import INT16_MAX, INT16_MIN, command, command_bytes, command_int, command_str
+from body.arcos.packet import INT16_MAX, INT16_MIN, command, command_bytes, command_int
 from body.errors import PacketError
 
 # The connection handshake: the client sends each, the robot echoes SYNC0 and SYNC1 and
@@ -227,12 +227,3 @@ def polling(sonar_order: Sequence[int]) -> bytes:
     if any(not 0 <= n <= 255 for n in sonar_order):
         raise PacketError(f"ARCOS POLLING: sonar numbers {list(sonar_order)} are not all bytes")
     return command_bytes(POLLING, bytes(sonar_order))
-
-
-def sim_reset() -> bytes:
-    return command(SIM_RESET)
-
-
-def tty2(text: str) -> bytes:
-    """Text to the device on the AUX1 serial port."""
-    return command_str(TTY2, text)
