@@ -48,6 +48,7 @@ from typing import Callable, Mapping, Sequence
 import serial
 
 from body.arcos import commands as cmd
+from body.arcos.angles import normalize_deg
 from body.arcos.params import RobotParams, params_for
 from body.arcos.receiver import PacketReceiver
 from body.handshake import HANDSHAKE_BUDGET_S, HANDSHAKE_TRIES, Handshake
@@ -58,7 +59,6 @@ from body.arcos.sip import (
     SonarReading,
     decode_sip,
     is_sip,
-    normalize_deg,
 )
 from body.errors import BodyError, HandshakeError, LinkLostError, PacketError, PortError
 from memory.clock import Clock

@@ -45,6 +45,7 @@ from urllib.parse import parse_qs, urlsplit
 import serial
 
 from body.arcos import commands as cmd
+from body.arcos.angles import normalize_deg
 from body.arcos.packet import CommandArgument, encode_packet, parse_command
 from body.arcos.params import params_for
 from body.arcos.receiver import PacketReceiver
@@ -96,11 +97,6 @@ def _ramp_rate(current: float, desired: float, accel: float, decel: float) -> fl
     return accel if speeding_up else decel
 
 
-def wrap_deg(angle_deg: float) -> float:
-    """Angle folded into [-180, 180)."""
-    return (angle_deg + 180.0) % 360.0 - 180.0
-
-
 class FirmwareDrive:
     """The firmware's translation and rotation servos: setpoints in, one sub-step of
     wheel motion out. Translation follows either a velocity (VEL) or a distance
@@ -144,7 +140,7 @@ class FirmwareDrive:
         self._rot_goal_vel_deg_s = float(vel_deg_s)
 
     def set_heading(self, heading_deg: float) -> None:
-        self._heading_goal_deg = wrap_deg(heading_deg)
+        self._heading_goal_deg = normalize_deg(heading_deg)
 
     def stop(self) -> None:
         """STOP: decelerate both servos to a standstill, motors stay enabled."""
@@ -188,7 +184,7 @@ class FirmwareDrive:
                 self.trans_vel_mm_s = 0.0
 
         if self._heading_goal_deg is not None:
-            error = wrap_deg(self._heading_goal_deg - heading_deg)
+            error = normalize_deg(self._heading_goal_deg - heading_deg)
             desired_rot = math.copysign(
                 min(lim.rot_vel_max_deg_s, math.sqrt(2.0 * lim.rot_decel_deg_s2 * abs(error))), error
             )
@@ -511,7 +507,7 @@ class FakePioneer:
         mid = math.radians(self._pose[2] + rotation_deg / 2.0)
         self._pose[0] += distance_mm * math.cos(mid)
         self._pose[1] += distance_mm * math.sin(mid)
-        self._pose[2] = wrap_deg(self._pose[2] + rotation_deg)
+        self._pose[2] = normalize_deg(self._pose[2] + rotation_deg)
 
     # -- commands
     def _handle(self, payload: bytes, now: float) -> None:

@@ -123,6 +123,15 @@ def test_truncated_or_foreign_packets_raise_packet_error(payload: bytes) -> None
     assert "\n" not in str(caught.value)
 
 
+@pytest.mark.parametrize(
+    "angle_deg, folded_deg",
+    [(180.0, 180.0), (-180.0, 180.0), (540.0, 180.0), (-540.0, 180.0), (179.5, 179.5), (-179.5, -179.5),
+     (360.0, 0.0), (-190.0, 170.0), (190.0, -170.0)],
+)
+def test_normalize_deg_folds_into_minus_180_exclusive_to_180_inclusive(angle_deg, folded_deg) -> None:
+    assert normalize_deg(angle_deg) == folded_deg
+
+
 def test_is_sip_accepts_every_0x3s_type() -> None:
     assert is_sip(b"\x32") and is_sip(b"\x3c") and not is_sip(b"\x20") and not is_sip(b"")
 

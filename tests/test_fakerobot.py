@@ -11,8 +11,11 @@ from body.arcos import commands as cmd
 from body.arcos.params import params_for
 from body.arcos.receiver import PacketReceiver
 from body.arcos.sip import OdometryTracker, decode_sip, decode_sync2_reply, is_sip
+from body.client import compose, relative
 from body.fakerobot import (
+    DriveLimits,
     FakePioneer,
+    FirmwareDrive,
     parse_fake_url,
     register_fake_robot,
     unregister_fake_robot,
@@ -93,6 +96,15 @@ def robot_and_client(clock):
     yield robot, client
     client.port.close()
     unregister_fake_robot(name)
+
+
+def test_exactly_180_deg_is_folded_the_same_way_by_the_robot_and_the_client():
+    drive = FirmwareDrive(DriveLimits())
+    for heading_deg in (180.0, -180.0, 540.0):
+        drive.set_heading(heading_deg)
+        assert drive.heading_goal_deg == 180.0
+    assert relative((0.0, 0.0, 0.0), (0.0, 0.0, -180.0))[2] == 180.0
+    assert compose((0.0, 0.0, 90.0), (0.0, 0.0, 90.0))[2] == 180.0
 
 
 def test_handshake_echoes_sync0_sync1_and_names_the_robot(clock):

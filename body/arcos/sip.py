@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+from body.arcos.angles import normalize_deg
 from body.arcos.packet import encode_packet
 from body.arcos.params import RobotParams
 from body.errors import PacketError
@@ -44,16 +45,6 @@ STALL_RIGHT = 0x0100
 def is_sip(payload: bytes) -> bool:
     """Any 0x3S packet counts as a SIP for the link watchdog (as in ARIA)."""
     return bool(payload) and payload[0] & 0xF0 == 0x30
-
-
-def normalize_deg(angle_deg: float) -> float:
-    """The same angle in (-180, 180] [deg]."""
-    wrapped = math.fmod(angle_deg, 360.0)
-    if wrapped > 180.0:
-        wrapped -= 360.0
-    elif wrapped <= -180.0:
-        wrapped += 360.0
-    return wrapped
 
 
 class _PayloadReader:
