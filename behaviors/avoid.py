@@ -25,13 +25,10 @@ from behaviors.escape import BodyShape, echo_points, sweep_is_clear
 from memory import names
 from memory.store import Memory
 
-# Pioneer 2 front ring: sonars 0-7 from left (90 deg) to right (-90 deg); 2-5 look ahead.
-FRONT_SONARS = (2, 3, 4, 5)
-
 
 class AvoidObstacles(Behaviour):
     def __init__(self, memory: Memory, range_mm: float, backoff_mm: float, timeout_s: float,
-                 front_sonars=FRONT_SONARS, shape: BodyShape | None = None) -> None:
+                 front_sonars: tuple[int, ...], shape: BodyShape | None = None) -> None:
         super().__init__("avoid")
         self.memory = memory
         self.range_mm = range_mm

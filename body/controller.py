@@ -109,15 +109,6 @@ class FrontSonarCheck:
         return bool(ranges) and min(ranges.values()) < self.threshold_mm
 
 
-def forward_sonars(
-    sonar_poses: Sequence[tuple[float, float, float]], half_angle_deg: float = 30.0
-) -> list[int]:
-    """Numbers of the sonars pointing within ``half_angle_deg`` of straight ahead."""
-    return [
-        n for n, (_x, _y, heading) in enumerate(sonar_poses) if abs(normalize_deg(heading)) <= half_angle_deg
-    ]
-
-
 @dataclass
 class _Motion:
     kind: str  # "move" or "turn"
@@ -313,7 +304,7 @@ class BodyController:
         if callable(setting):
             return setting
         params = self._client.params
-        numbers = forward_sonars(params.sonar_poses[:8] if params else ())
+        numbers = params.forward_sonars if params else ()
         if not numbers:
             raise BodyError(
                 f"robot on {self._client.url} has no forward sonar: "

@@ -287,7 +287,6 @@ class FirmwareState(Enum):
     OPEN = "open"
 
 
-FRONT_SONARS = 8  # the Pioneer 2's front ring: sonar numbers 0..7
 BATTERY_V = 12.5  # [V] a charged Pioneer 2 battery, as the SIP reports it
 _RECEIVED_LOG_LENGTH = 256  # client commands kept for tests to inspect
 
@@ -705,12 +704,13 @@ class FakePioneer:
         return bytes(out)
 
     def _next_sonar_readings(self) -> list[tuple[int, float]]:
-        count = min(FRONT_SONARS, len(self.params.sonar_poses))
+        ring = self.params.front_ring
+        count = len(ring)
         if count == 0:
             return []
         numbers = [(self._next_sonar + i) % count for i in range(min(self._sonars_per_sip, count))]
         self._next_sonar = (self._next_sonar + len(numbers)) % count
-        ranges = self.world.sonar_ranges_mm([self.params.sonar_poses[n] for n in numbers])
+        ranges = self.world.sonar_ranges_mm([ring[n] for n in numbers])
         return list(zip(numbers, ranges))
 
 

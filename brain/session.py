@@ -216,7 +216,7 @@ class RobotSession:
             self._closers.append(self.camera_reader.stop)
             self.avoid = AvoidObstacles(self.memory, config.training.obstacle_range_mm,
                                         config.training.obstacle_backoff_mm, config.training.action_timeout_s,
-                                        shape=self.body_shape())
+                                        front_sonars=self.client.params.forward_sonars, shape=self.body_shape())
             self.brain = Brain(self.clock, self.memory, BodyActions(controller, self.client, self.clock),
                                safety=[self.avoid], period_s=config.daemon.cycle_period_s,
                                settle_s=min(0.3, 0.5 / config.camera.fps),

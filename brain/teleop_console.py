@@ -19,10 +19,12 @@ import curses
 import math
 from typing import Any, Mapping, Protocol, Sequence
 
+from body.arcos.params import MODELS
 from brain.control import ControlClient, ControlProtocolError
 
 STATUS_KEYS = ("pose", "sonar", "last_action", "last_outcome", "dataset_size", "recording", "avoid", "mode", "link")
-FRONT_SONAR_ANGLES_DEG = (90, 50, 30, 10, -10, -30, -50, -90)  # Pioneer 2 front ring, sonar 0 (left) to 7 (right)
+# The status does not name the robot's model; every Pioneer 2/3 front ring points the same ways.
+FRONT_SONAR_ANGLES_DEG = tuple(round(heading) for _x, _y, heading in MODELS["p2dx"].front_ring)
 SONAR_BAR_RANGE_MM = 5000.0  # a full bar: the sonar's useful range
 HELP_LINE = "keys: up/w move  left/a turn left  right/d turn right  space/s stop  r record on/off  q quit"
 

@@ -21,14 +21,13 @@ SPEED_MM_S = 400.0
 TURN_DEG_S = 60.0
 _STEP_MM = 10.0
 _STEP_DEG = 2.0
-FRONT_SONARS = (2, 3, 4, 5)
 
 
 class KinematicRobot:
     def __init__(self, body, memory, clock, obstacle_mm: float = 250.0) -> None:
         self.body, self.memory, self.clock = body, memory, clock
         self.params = params_for("Pioneer", "p2dx")
-        self.sonar_poses = [tuple(p) for p in self.params.sonar_poses[:8]]  # the front ring, as the fake Pioneer
+        self.sonar_poses = [tuple(p) for p in self.params.front_ring]  # as the fake Pioneer
         self.obstacle_mm = obstacle_mm
         self.odom = (0.0, 0.0, 0.0)
         self._stopped = False
@@ -77,7 +76,7 @@ class KinematicRobot:
             fraction += share
             self._motion[2] = fraction
             if distance > 0:
-                ranges = self.body.sonar_ranges_mm([self.sonar_poses[i] for i in FRONT_SONARS])
+                ranges = self.body.sonar_ranges_mm([self.sonar_poses[i] for i in self.params.forward_sonars])
                 if min(ranges) < self.obstacle_mm:
                     return self._end("obstacle")
         self._motion[3] = now
@@ -115,7 +114,8 @@ def train_kinematic(world_name: str = "default", start: str = "scenario1-start-a
         robot = KinematicRobot(body, memory, clock)
         p = robot.params
         shape = BodyShape(p.robot_length_front_mm, p.robot_length_rear_mm, p.robot_width_mm, tuple(robot.sonar_poses))
-        avoid = AvoidObstacles(memory, 250.0, 300.0, 10.0, shape=shape if escape_after else None)
+        avoid = AvoidObstacles(memory, 250.0, 300.0, 10.0, front_sonars=p.forward_sonars,
+                               shape=shape if escape_after else None)
         brain = Brain(clock, memory, robot, safety=[avoid], period_s=0.1)
         truth = []
         original = robot.start_action

@@ -58,6 +58,20 @@ def test_unknown_model_warns_and_falls_back_to_generic_factors() -> None:
     assert p.max_velocity_mm_s is None and p.sonar_poses == ()
 
 
+@pytest.mark.parametrize("subclass", sorted(MODELS))
+def test_front_ring_and_forward_sonars_come_from_the_sonar_poses(subclass) -> None:
+    p = MODELS[subclass]
+    assert [heading for _x, _y, heading in p.front_ring] == [90, 50, 30, 10, -10, -30, -50, -90]
+    assert p.forward_sonars == (2, 3, 4, 5)
+
+
+def test_forward_sonars_follow_overridden_poses() -> None:
+    poses = [[100, 100, 45], [150, 0, 360], [150, -20, -25], [-150, 0, 180]]
+    p = params_for("Pioneer", "p2dx", overrides={"sonar_poses": poses}, warn=pytest.fail)
+    assert p.forward_sonars == (1, 2)
+    assert GENERIC_PARAMS.forward_sonars == () and GENERIC_PARAMS.front_ring == ()
+
+
 def test_overrides_win_in_our_names_and_in_arias_keys() -> None:
     p = params_for(
         "Pioneer",

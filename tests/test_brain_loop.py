@@ -12,6 +12,7 @@ from behaviors.base import ActionSet, Status
 from behaviors.explore import Explore, allowed_actions
 from behaviors.navigate import NavigateToGoal
 from behaviors.teleop import Teleop
+from body.arcos.params import MODELS
 from brain.loop import Brain
 from memory import names
 from memory.clock import VirtualClock
@@ -80,7 +81,8 @@ def camera_frames(clock, memory, period_s=0.5):
 
 def make_brain(clock, memory, sonar_mm=5000.0):
     body = ScriptedBody(clock, memory)
-    avoid = AvoidObstacles(memory, range_mm=250.0, backoff_mm=300.0, timeout_s=10.0)
+    avoid = AvoidObstacles(memory, range_mm=250.0, backoff_mm=300.0, timeout_s=10.0,
+                           front_sonars=MODELS["p2dx"].forward_sonars)
     memory.put(names.ROBOT_SONAR, {i: sonar_mm for i in range(8)})
     return Brain(clock, memory, body, safety=[avoid], period_s=0.1), body, avoid
 

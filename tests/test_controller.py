@@ -15,7 +15,7 @@ import pytest
 from body.arcos import commands as cmd
 from body.arcos.sip import SonarReading
 from body.client import PioneerClient, RobotState
-from body.controller import BodyController, FrontSonarCheck, MotionLimits, MotionResult, forward_sonars
+from body.controller import BodyController, FrontSonarCheck, MotionLimits, MotionResult
 from body.errors import BodyError, LinkLostError, MotorsError
 from body.fakerobot import register_fake_robot, unregister_fake_robot
 from body.world import SONAR_MAX_RANGE_MM, EmptyWorld
@@ -296,8 +296,8 @@ def test_motion_limits_must_be_positive():
 def test_front_sonar_check_uses_only_fresh_forward_readings():
     from body.arcos.params import params_for
 
-    numbers = forward_sonars(params_for("Pioneer", "p2dx").sonar_poses[:8])
-    assert numbers == [2, 3, 4, 5]
+    numbers = params_for("Pioneer", "p2dx").forward_sonars
+    assert numbers == (2, 3, 4, 5)
     check = FrontSonarCheck(300.0, numbers, max_age_s=0.5)
 
     def state(readings):

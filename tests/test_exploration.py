@@ -59,7 +59,7 @@ def test_the_wedge_watch_counts_runs_and_says_when_to_escape():
 
 def test_the_back_off_is_not_driven_into_what_the_rear_sonars_hear():
     memory = Memory(VirtualClock())
-    avoid = AvoidObstacles(memory, 250.0, 300.0, 10.0, shape=SHAPE)
+    avoid = AvoidObstacles(memory, 250.0, 300.0, 10.0, front_sonars=DX.forward_sonars, shape=SHAPE)
     ahead_and_behind = {n: 5000.0 for n in range(16)}
     memory.put(names.ROBOT_SONAR, ahead_and_behind)
     assert avoid._backoff_mm() == 300.0
@@ -67,14 +67,14 @@ def test_the_back_off_is_not_driven_into_what_the_rear_sonars_hear():
     assert avoid._backoff_mm() == pytest.approx(150.0) and avoid.shortened == 1
     memory.put(names.ROBOT_SONAR, {**ahead_and_behind, 11: 20.0, 12: 20.0})
     assert avoid._backoff_mm() == 0.0
-    assert AvoidObstacles(memory, 250.0, 300.0, 10.0)._backoff_mm() == 300.0  # no shape: the thesis's Y
+    assert AvoidObstacles(memory, 250.0, 300.0, 10.0, DX.forward_sonars)._backoff_mm() == 300.0  # no shape: the thesis's Y
 
 
 def test_after_a_back_off_stalled_the_next_one_waits_for_a_free_motion():
     """The front ring hears nothing behind: a stalled back-off is what tells."""
     memory = Memory(VirtualClock())
     memory.put(names.ROBOT_SONAR, {n: 5000.0 for n in range(8)})
-    avoid = AvoidObstacles(memory, 250.0, 300.0, 10.0, shape=SHAPE)
+    avoid = AvoidObstacles(memory, 250.0, 300.0, 10.0, front_sonars=DX.forward_sonars, shape=SHAPE)
 
     def result_of(request, outcome):
         result = ActionResult(request, outcome, 0.0, 0.0, 0.0, 1.0)

@@ -19,10 +19,13 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Any, Callable, Mapping
 
+from body.arcos.angles import normalize_deg
 from body.errors import BodyError
 
 SonarPose = tuple[float, float, float]  # (x_mm, y_mm, heading_deg) in the robot frame
 
+FRONT_RING_SONARS = 8  # a Pioneer's first sonar array: numbers 0 (left, 90 deg) to 7 (right, -90 deg)
+FORWARD_HALF_ANGLE_DEG = 30.0  # [deg] a sonar this close to straight ahead looks into a forward move's path
 ANGLE_UNITS_PER_TURN = 4096
 ARIA_ANGLE_CONV_FACTOR = 0.001534  # ARIA's default [rad per angle unit], ~ 2 pi / 4096
 
@@ -49,6 +52,22 @@ class RobotParams:
     switch_to_baud_rate: int  # baud to switch the serial link to after connecting; 0 = stay
     has_move_command: bool
     sonar_poses: tuple[SonarPose, ...]  # indexed by sonar number
+
+    @property
+    def front_ring(self) -> tuple[SonarPose, ...]:
+        """The front array's poses, sonar 0 (left) to 7 (right): the sonars the
+        firmware fires and the ones drawn and shown to people."""
+        return self.sonar_poses[:FRONT_RING_SONARS]
+
+    @property
+    def forward_sonars(self) -> tuple[int, ...]:
+        """Numbers of the front sonars pointing within 30 deg of straight ahead (2-5
+        on a Pioneer 2): an echo there is in the path of a forward move, one from a
+        side sonar is a wall alongside."""
+        return tuple(
+            n for n, (_x, _y, heading) in enumerate(self.front_ring)
+            if abs(normalize_deg(heading)) <= FORWARD_HALF_ANGLE_DEG
+        )
 
 
 # ARIA's parameter-file keys for the fields above, for overrides written either way.
