@@ -21,15 +21,15 @@ def cli() -> None:
 
 
 def _register_commands() -> None:
-    from body.cli import robot
     from brain.commands.demo import benchmark, demo
     from brain.commands.evaluate import evaluate
     from brain.commands.features import features
     from brain.commands.mapview import map_group
     from brain.commands.memory import memory
     from brain.commands.process import process
+    from brain.commands.robot import robot
     from brain.commands.service import navigate, run, status, stop, teleop, train
-    from sim.cli import sim
+    from brain.commands.sim import sim
 
     for command in (demo, benchmark, run, status, train, navigate, stop, teleop, process, features,
                     evaluate, memory, robot, sim, map_group):

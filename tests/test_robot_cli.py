@@ -8,7 +8,7 @@ import re
 import pytest
 from click.testing import CliRunner
 
-from body.cli import clock_for_port, robot
+from brain.commands.robot import clock_for_port, robot
 from body.errors import BodyError, PortError
 from body.fakerobot import unregister_fake_robot
 from memory.clock import RealClock, VirtualClock

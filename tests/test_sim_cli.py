@@ -11,14 +11,14 @@ import pytest
 from click.testing import CliRunner
 
 from memory.dataset import LABELS_FILE, read_dataset, read_labels
-from sim.cli import parse_pose, sim
+from brain.commands.sim import parse_pose, sim
 from sim.errors import SimError
 
 # The lead wires ``sim`` into the ``brain`` group; wire it here too to see what a
 # user sees from the real entry point.
 BRAIN_WITH_SIM = (
     "from brain.cli import cli, main\n"
-    "from sim.cli import sim\n"
+    "from brain.commands.sim import sim\n"
     "cli.add_command(sim)\n"
     "main()\n"
 )

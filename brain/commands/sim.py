@@ -21,9 +21,8 @@ from body.arcos.params import MODELS
 from sim.errors import SimError
 from sim.world import list_worlds, load_world
 
-# The Pioneer 2-DX's front sonar ring (x_mm, y_mm, heading_deg), as the fake robot
-# gets it, for drawing maps.
-P2DX_FRONT_SONARS = MODELS["p2dx"].sonar_poses[:8]
+# The sonar rays drawn on maps: a Pioneer 2-DX's front ring, as the fake robot fires it.
+P2DX_FRONT_SONARS = MODELS["p2dx"].front_ring
 
 
 def parse_pose(text: str) -> tuple[float, float, float]:
