@@ -52,9 +52,9 @@ from body.arcos.angles import normalize_deg
 from body.arcos.params import RobotParams, params_for
 from body.arcos.receiver import PacketReceiver
 from body.handshake import HANDSHAKE_BUDGET_S, HANDSHAKE_TRIES, Handshake
+from body.arcos.identity import RobotIdentity
 from body.arcos.sip import (
     OdometryTracker,
-    RobotIdentity,
     SonarMerger,
     SonarReading,
     decode_sip,

@@ -49,7 +49,8 @@ from body.arcos.angles import normalize_deg
 from body.arcos.packet import CommandArgument, encode_packet, parse_command
 from body.arcos.params import params_for
 from body.arcos.receiver import PacketReceiver
-from body.arcos.sip import RobotConfig, encode_config, encode_sip, encode_sync2_reply
+from body.arcos.identity import RobotConfig, encode_config, encode_sync2_reply
+from body.arcos.sip import encode_sip
 from body.errors import PacketError
 from body.world import BodyWorld, EmptyWorld
 from memory.clock import Clock, RealClock

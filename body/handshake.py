@@ -25,7 +25,8 @@ from typing import Protocol
 
 from body.arcos import commands as cmd
 from body.arcos.receiver import PacketReceiver
-from body.arcos.sip import SYNC2_REPLY, RobotIdentity, decode_sync2_reply, is_sip
+from body.arcos.identity import SYNC2_REPLY, RobotIdentity, decode_sync2_reply
+from body.arcos.sip import is_sip
 from body.errors import HandshakeError, PacketError
 from memory.clock import Clock
 

@@ -49,16 +49,8 @@ from body.arcos import commands as cmd
 from body.arcos.packet import HEADER, decode_packet, encode_packet, parse_command
 from body.arcos.params import params_for
 from body.arcos.receiver import PacketReceiver
-from body.arcos.sip import (
-    CONFIG_PACKET,
-    SYNC2_REPLY,
-    decode_config,
-    decode_sip,
-    decode_sync2_reply,
-    encode_sip,
-    encode_sync2_reply,
-    is_sip,
-)
+from body.arcos.identity import CONFIG_PACKET, SYNC2_REPLY, decode_config, decode_sync2_reply, encode_sync2_reply
+from body.arcos.sip import decode_sip, encode_sip, is_sip
 from body.errors import PacketError
 
 KINDS = ("random", "mutated", "clean")

@@ -17,21 +17,17 @@ from hypothesis import strategies as st
 
 from body.arcos.packet import decode_packet, encode_packet
 from body.arcos.params import MODELS
-from body.arcos.sip import (
-    OdometryTracker,
+from body.arcos.angles import normalize_deg
+from body.arcos.identity import (
+    _CONFIG_WIRE,
     RobotConfig,
     RobotIdentity,
-    SonarMerger,
-    _CONFIG_WIRE,
     decode_config,
-    decode_sip,
     decode_sync2_reply,
     encode_config,
-    encode_sip,
     encode_sync2_reply,
-    is_sip,
-    normalize_deg,
 )
+from body.arcos.sip import OdometryTracker, SonarMerger, decode_sip, encode_sip, is_sip
 from body.errors import PacketError
 
 UNIT = MODELS["p3dx-sh"]  # every conversion factor 1 except the angle

@@ -10,7 +10,8 @@ import serial
 from body.arcos import commands as cmd
 from body.arcos.params import params_for
 from body.arcos.receiver import PacketReceiver
-from body.arcos.sip import OdometryTracker, decode_sip, decode_sync2_reply, is_sip
+from body.arcos.identity import decode_sync2_reply
+from body.arcos.sip import OdometryTracker, decode_sip, is_sip
 from body.client import compose, relative
 from body.fakerobot import (
     DriveLimits,

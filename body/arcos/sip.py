@@ -12,8 +12,8 @@ x and y are 15-bit counters (bit 15 is masked off) that wrap around; only their
 differences mean anything, which ``OdometryTracker`` accumulates. The bracketed tail
 fields are sent by newer firmware and MobileSim; each is decoded when present.
 
-The module also holds the server side (``encode_sip``, ``encode_sync2_reply``,
-``encode_config``) so the fake robot and the client agree byte for byte.
+The module also holds the server side (``encode_sip``) so the fake robot and the
+client agree byte for byte; the SYNC2 reply and CONFIG are in ``body.arcos.identity``.
 """
 
 from __future__ import annotations
@@ -23,14 +23,13 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from body.arcos.angles import normalize_deg
+from body.arcos.fields import PayloadReader, fit_field
 from body.arcos.packet import encode_packet
 from body.arcos.params import RobotParams
 from body.errors import PacketError
 
 SIP_STOPPED = 0x32
 SIP_MOVING = 0x33
-CONFIG_PACKET = 0x20
-SYNC2_REPLY = 0x02  # the SYNC2 reply echoes the command number before its strings
 
 POSITION_MODULUS = 0x8000  # x and y are 15-bit counters
 
@@ -45,49 +44,6 @@ STALL_RIGHT = 0x0100
 def is_sip(payload: bytes) -> bool:
     """Any 0x3S packet counts as a SIP for the link watchdog (as in ARIA)."""
     return bool(payload) and payload[0] & 0xF0 == 0x30
-
-
-class _PayloadReader:
-    """Reads little-endian fields off a payload, naming the packet when it runs short."""
-
-    def __init__(self, payload: bytes, what: str) -> None:
-        self._data = bytes(payload)
-        self._pos = 0
-        self._what = what
-
-    @property
-    def remaining(self) -> int:
-        return len(self._data) - self._pos
-
-    def _take(self, n: int, field: str) -> bytes:
-        if self.remaining < n:
-            raise PacketError(
-                f"{self._what} of {len(self._data)} bytes ends inside field {field!r} "
-                f"[{self._data[:12].hex(' ')}{' ..' if len(self._data) > 12 else ''}]"
-            )
-        chunk = self._data[self._pos : self._pos + n]
-        self._pos += n
-        return chunk
-
-    def u8(self, field: str) -> int:
-        return self._take(1, field)[0]
-
-    def u16(self, field: str) -> int:
-        return int.from_bytes(self._take(2, field), "little")
-
-    def i16(self, field: str) -> int:
-        return int.from_bytes(self._take(2, field), "little", signed=True)
-
-    def cstring(self, field: str) -> str:
-        end = self._data.find(b"\x00", self._pos)
-        if end < 0:
-            raise PacketError(f"{self._what}: field {field!r} has no NUL terminator")
-        text = self._data[self._pos : end].decode("latin-1")
-        self._pos = end + 1
-        return text
-
-    def rest(self) -> bytes:
-        return self._take(self.remaining, "rest")
 
 
 @dataclass(frozen=True)
@@ -166,7 +122,7 @@ def decode_sip(payload: bytes, params: RobotParams) -> SipPacket:
     if not payload or payload[0] not in (SIP_STOPPED, SIP_MOVING):
         first = f"0x{payload[0]:02X}" if payload else "nothing"
         raise PacketError(f"ARCOS SIP: type byte {first} is not 0x32 or 0x33")
-    read = _PayloadReader(payload, f"ARCOS SIP type 0x{payload[0]:02X}")
+    read = PayloadReader(payload, f"ARCOS SIP type 0x{payload[0]:02X}")
     read.u8("type")
     x_units = read.u16("x") & 0x7FFF
     y_units = read.u16("y") & 0x7FFF
@@ -220,13 +176,6 @@ def decode_sip(payload: bytes, params: RobotParams) -> SipPacket:
         sonar=tuple(sonar),
         **tail,  # type: ignore[arg-type]
     )
-
-
-def _fit(value: float, low: int, high: int, field: str) -> int:
-    rounded = round(value)
-    if not low <= rounded <= high:
-        raise PacketError(f"ARCOS SIP: {field} = {value} does not fit {low}..{high}")
-    return rounded
 
 
 def encode_sip(
@@ -283,23 +232,23 @@ def encode_sip(
     out += (round(y_mm / params.dist_conv_factor) % POSITION_MODULUS).to_bytes(2, "little")
     out += angle_units(theta_deg).to_bytes(2, "little", signed=True)
     for side, vel_mm_s in (("left velocity", left_vel_mm_s), ("right velocity", right_vel_mm_s)):
-        out += _fit(vel_mm_s / params.vel_conv_factor, -32768, 32767, side).to_bytes(2, "little", signed=True)
-    out.append(_fit(battery_v * 10.0, 0, 255, "battery x10"))
+        out += fit_field(vel_mm_s / params.vel_conv_factor, -32768, 32767, side).to_bytes(2, "little", signed=True)
+    out.append(fit_field(battery_v * 10.0, 0, 255, "battery x10"))
     out += stall_bumpers.to_bytes(2, "little")
     out += angle_units(heading_setpoint).to_bytes(2, "little", signed=True)
     out += flags.to_bytes(2, "little")
     out.append(round((compass_deg % 360.0) / 2.0) % 180)
     out.append(len(sonar))
     for number, range_mm in sonar:
-        out.append(_fit(number, 0, 255, "sonar number"))
-        out += min(0xFFFF, _fit(range_mm / params.range_conv_factor, 0, 10**9, "sonar range")).to_bytes(2, "little")
+        out.append(fit_field(number, 0, 255, "sonar number"))
+        out += min(0xFFFF, fit_field(range_mm / params.range_conv_factor, 0, 10**9, "sonar range")).to_bytes(2, "little")
     if with_tail:
         if rot_vel_deg_s is None:
             rot_vel_deg_s = math.degrees((right_vel_mm_s - left_vel_mm_s) / 2.0 * params.diff_conv_factor)
         out += bytes(5)  # grip state, analog port, analog, digital in, digital out
-        out += _fit(battery_v * 10.0, 0, 0xFFFF, "battery x10").to_bytes(2, "little")
+        out += fit_field(battery_v * 10.0, 0, 0xFFFF, "battery x10").to_bytes(2, "little")
         out.append(0)  # charge state: not charging
-        out += _fit(rot_vel_deg_s * 10.0, -32768, 32767, "rotational velocity x10").to_bytes(2, "little", signed=True)
+        out += fit_field(rot_vel_deg_s * 10.0, -32768, 32767, "rotational velocity x10").to_bytes(2, "little", signed=True)
         out += bytes(2)  # fault flags: none
     return encode_packet(bytes(out))
 
@@ -376,176 +325,3 @@ class SonarMerger:
             for number, reading in self._readings.items()
             if now_s - reading.timestamp_s <= max_age_s
         }
-
-
-@dataclass(frozen=True)
-class RobotIdentity:
-    """The SYNC2 reply: who answers on the port."""
-
-    name: str
-    robot_class: str
-    subclass: str
-
-
-def decode_sync2_reply(payload: bytes) -> RobotIdentity:
-    """Three NUL-terminated strings after the echoed 0x02: name, class, subclass."""
-    payload = bytes(payload)
-    if not payload or payload[0] != SYNC2_REPLY:
-        raise PacketError(f"ARCOS SYNC2 reply: payload [{payload[:8].hex(' ')}] does not start with 02")
-    read = _PayloadReader(payload[1:], "ARCOS SYNC2 reply")
-    return RobotIdentity(read.cstring("name"), read.cstring("class"), read.cstring("subclass"))
-
-
-def encode_sync2_reply(name: str, robot_class: str, subclass: str) -> bytes:
-    parts = [name, robot_class, subclass]
-    if any("\x00" in part for part in parts):
-        raise PacketError(f"ARCOS SYNC2 reply: {parts} contains a NUL character")
-    try:
-        body = b"".join(part.encode("latin-1") + b"\x00" for part in parts)
-    except UnicodeEncodeError:
-        raise PacketError(f"ARCOS SYNC2 reply: {parts} has characters outside Latin-1") from None
-    return encode_packet(bytes((SYNC2_REPLY,)) + body)
-
-
-@dataclass(frozen=True)
-class RobotConfig:
-    """The CONFIG packet (0x20), fields in the order ARIA's
-    ``ArRobotConfigPacketReader`` reads them. Older firmware stops early: fields it
-    does not send are None."""
-
-    robot_type: str
-    subtype: str
-    serial_number: str
-    four_motors: int | None = None
-    rot_vel_top_deg_s: int | None = None
-    trans_vel_top_mm_s: int | None = None
-    rot_accel_top_deg_s2: int | None = None
-    trans_accel_top_mm_s2: int | None = None
-    pwm_max: int | None = None
-    name: str | None = None
-    sip_cycle_ms: int | None = None
-    host_baud: int | None = None  # baud code 0=9600 .. 4=115200
-    aux1_baud: int | None = None
-    has_gripper: int | None = None
-    front_sonar: int | None = None
-    rear_sonar: int | None = None
-    low_battery_dv: int | None = None  # [0.1 V]
-    rev_count: int | None = None
-    watchdog_ms: int | None = None
-    normal_motor_packets: int | None = None
-    stall_val: int | None = None
-    stall_count: int | None = None
-    joy_vel_mm_s: int | None = None
-    joy_rot_vel_deg_s: int | None = None
-    rot_vel_max_deg_s: int | None = None
-    trans_vel_max_mm_s: int | None = None
-    rot_accel_deg_s2: int | None = None
-    rot_decel_deg_s2: int | None = None
-    rot_kp: int | None = None
-    rot_kv: int | None = None
-    rot_ki: int | None = None
-    trans_accel_mm_s2: int | None = None
-    trans_decel_mm_s2: int | None = None
-    trans_kp: int | None = None
-    trans_kv: int | None = None
-    trans_ki: int | None = None
-    front_bumps: int | None = None
-    rear_bumps: int | None = None
-    has_charger: int | None = None
-    sonar_cycle_ms: int | None = None
-    reset_baud: int | None = None
-    gyro_type: int | None = None
-    drift_factor: int | None = None
-    aux2_baud: int | None = None
-    aux3_baud: int | None = None
-    ticks_mm: int | None = None
-    shutdown_voltage_dv: int | None = None  # [0.1 V]
-
-
-# (field, wire type) of the CONFIG packet in order: "s" NUL-terminated string,
-# "B" u8, "H" u16 little-endian.
-_CONFIG_WIRE: tuple[tuple[str, str], ...] = (
-    ("robot_type", "s"),
-    ("subtype", "s"),
-    ("serial_number", "s"),
-    ("four_motors", "B"),
-    ("rot_vel_top_deg_s", "H"),
-    ("trans_vel_top_mm_s", "H"),
-    ("rot_accel_top_deg_s2", "H"),
-    ("trans_accel_top_mm_s2", "H"),
-    ("pwm_max", "H"),
-    ("name", "s"),
-    ("sip_cycle_ms", "B"),
-    ("host_baud", "B"),
-    ("aux1_baud", "B"),
-    ("has_gripper", "H"),
-    ("front_sonar", "H"),
-    ("rear_sonar", "B"),
-    ("low_battery_dv", "H"),
-    ("rev_count", "H"),
-    ("watchdog_ms", "H"),
-    ("normal_motor_packets", "B"),
-    ("stall_val", "H"),
-    ("stall_count", "H"),
-    ("joy_vel_mm_s", "H"),
-    ("joy_rot_vel_deg_s", "H"),
-    ("rot_vel_max_deg_s", "H"),
-    ("trans_vel_max_mm_s", "H"),
-    ("rot_accel_deg_s2", "H"),
-    ("rot_decel_deg_s2", "H"),
-    ("rot_kp", "H"),
-    ("rot_kv", "H"),
-    ("rot_ki", "H"),
-    ("trans_accel_mm_s2", "H"),
-    ("trans_decel_mm_s2", "H"),
-    ("trans_kp", "H"),
-    ("trans_kv", "H"),
-    ("trans_ki", "H"),
-    ("front_bumps", "B"),
-    ("rear_bumps", "B"),
-    ("has_charger", "B"),
-    ("sonar_cycle_ms", "B"),
-    ("reset_baud", "B"),
-    ("gyro_type", "B"),
-    ("drift_factor", "H"),
-    ("aux2_baud", "B"),
-    ("aux3_baud", "B"),
-    ("ticks_mm", "H"),
-    ("shutdown_voltage_dv", "H"),
-)
-_CONFIG_REQUIRED = 3  # the three strings
-
-
-def decode_config(payload: bytes) -> RobotConfig:
-    payload = bytes(payload)
-    if not payload or payload[0] != CONFIG_PACKET:
-        raise PacketError(f"ARCOS CONFIG: payload [{payload[:8].hex(' ')}] does not start with 20")
-    read = _PayloadReader(payload[1:], "ARCOS CONFIG packet")
-    values: dict[str, object] = {}
-    for index, (name, kind) in enumerate(_CONFIG_WIRE):
-        size = {"B": 1, "H": 2}.get(kind, 1)
-        if index >= _CONFIG_REQUIRED and read.remaining < size:
-            break
-        if kind == "s":
-            values[name] = read.cstring(name)
-        elif kind == "B":
-            values[name] = read.u8(name)
-        else:
-            values[name] = read.u16(name)
-    return RobotConfig(**values)  # type: ignore[arg-type]
-
-
-def encode_config(config: RobotConfig) -> bytes:
-    """The framed CONFIG packet; fields from the first None on are left out."""
-    out = bytearray((CONFIG_PACKET,))
-    for name, kind in _CONFIG_WIRE:
-        value = getattr(config, name)
-        if value is None:
-            break
-        if kind == "s":
-            out += str(value).encode("latin-1") + b"\x00"
-        elif kind == "B":
-            out.append(_fit(value, 0, 0xFF, f"CONFIG {name}"))
-        else:
-            out += _fit(value, 0, 0xFFFF, f"CONFIG {name}").to_bytes(2, "little")
-    return encode_packet(bytes(out))
