@@ -1,22 +1,21 @@
 """The Pioneer client: one ARCOS connection kept alive, its SIPs turned into state.
 
-Every port is opened with ``serial.serial_for_url``, so a real robot on
-``/dev/ttyS0``, MobileSim on ``socket://localhost:8101`` and the fake robot on
-``fakepioneer://NAME`` are the same to this module. The connection follows ARIA's
-``ArRobot``:
+Any pyserial URL is a port (``body.port``): a real robot on ``/dev/ttyS0``,
+MobileSim on ``socket://localhost:8101``, the fake robot on ``fakepioneer://NAME``.
+The connection follows ARIA's ``ArRobot``:
 
-1. handshake (``body.handshake``): CLOSE, then SYNC0, SYNC1, SYNC2, each answered by
-   the robot; SYNC2's answer names the robot (name, class, subclass), which picks its
-   ``RobotParams``. A noisy line gets retries for a while, and the error names what
-   was heard;
-2. OPEN (the SIPs begin), ENABLE the motors;
-3. a heartbeat thread sends PULSE whenever nothing was sent for 500 ms, because the
+1. the session opening (``body.opening``): CLOSE, then SYNC0, SYNC1, SYNC2, each
+   answered by the robot, whose SYNC2 answer names it and so picks its
+   ``RobotParams``; then OPEN (the SIPs begin), and ENABLE the motors;
+2. a heartbeat thread sends PULSE whenever nothing was sent for 500 ms, because the
    robot's own watchdog halts the drives after ~2 s without a command;
-4. a link thread reads the port, decodes every SIP into an immutable ``RobotState``
-   (pose, velocities, battery, stall, sonar with their times) and calls the state
-   listeners; it drops the connection with a readable reason when no SIP arrived for
-   ``sip_timeout_s`` (ARIA's 8 s) or the port fails, then reconnects with growing
-   back-off (1, 2, 4, 8 s) until a retry limit, after which the link is FATAL.
+3. a link thread reads the port, turns every SIP into an immutable ``RobotState``
+   (``body.robotstate``: the pose (0, 0, 0) at connect and continuous across
+   reconnects, velocities, battery, stall, sonar with their times) and calls the
+   state listeners; it drops the connection with a readable reason when no SIP
+   arrived for ``sip_timeout_s`` (ARIA's 8 s) or the port fails, then reconnects
+   with growing back-off (1, 2, 4, 8 s) until a retry limit, after which the link
+   is FATAL.
 
 A link can die one way: the robot's SIPs stop while our commands still reach it.
 Then the robot drives on blind, and every PULSE (or handshake SYNC0, the same
@@ -27,49 +26,31 @@ else: no PULSE, no command, until a fresh SIP arrives, so the robot's own watchd
 halts it too. Every handshake begins with CLOSE, so a session the robot still
 keeps open is ended rather than kept alive by the SYNC packets.
 
-The pose in ``RobotState`` starts at (0, 0, 0) when the client connects and stays
-continuous across reconnects (the robot may reset its odometry on OPEN): a
-reconnect continues from the last pose heard.
-
 All waiting goes through the injected clock; both threads are clock participants.
 """
 
 from __future__ import annotations
 
 import atexit
-import errno
 import logging
-import math
 import threading
-from dataclasses import dataclass, field
-from enum import Enum
 from typing import Callable, Mapping, Sequence
 
 import serial
 
 from body.arcos import commands as cmd
-from body.arcos.angles import normalize_deg
-from body.arcos.params import RobotParams, params_for
-from body.arcos.receiver import PacketReceiver
-from body.handshake import HANDSHAKE_BUDGET_S, HANDSHAKE_TRIES, Handshake
 from body.arcos.identity import RobotIdentity
-from body.arcos.sip import (
-    OdometryTracker,
-    SonarMerger,
-    SonarReading,
-    decode_sip,
-    is_sip,
-)
-from body.errors import BodyError, HandshakeError, LinkLostError, PacketError, PortError
+from body.arcos.params import RobotParams
+from body.arcos.receiver import PacketReceiver
+from body.arcos.sip import is_sip
+from body.errors import BodyError, LinkLostError, PortError
+from body.handshake import HANDSHAKE_BUDGET_S, HANDSHAKE_TRIES
+from body.opening import SessionOpening
+from body.port import open_port, set_timeout
+from body.robotstate import LinkState, LinkStatus, RobotState, SipStates
 from memory.clock import Clock
 
-URL_HANDLER_PACKAGE = "body.urlhandler"
-if URL_HANDLER_PACKAGE not in serial.protocol_handler_packages:
-    serial.protocol_handler_packages.append(URL_HANDLER_PACKAGE)
-
 _log = logging.getLogger(__name__)
-
-Pose = tuple[float, float, float]  # (x_mm, y_mm, theta_deg)
 
 SIP_TIMEOUT_S = 8.0  # [s] ARIA's connection timeout: no SIP for this long = link lost
 SIP_STALE_S = 1.0  # [s] no SIP for this long: stop the robot and stop feeding its watchdog
@@ -77,113 +58,6 @@ ROBOT_WATCHDOG_S = 2.0  # [s] the firmware halts the drives after this long with
 ESTOP_AFTER_S = 0.2  # [s] after a stale-SIP STOP, E_STOP this much later
 PULSE_INTERVAL_S = 0.5  # [s] send PULSE when nothing else was sent for this long
 BACKOFF_S = (1.0, 2.0, 4.0, 8.0)  # [s] waits before reconnect attempts 1, 2, 3, 4..
-_OPEN_ROUNDS = 5  # handshake + OPEN rounds before a robot that never sends SIPs is given up
-_OPEN_WINDOWS = 3  # open_timeout_s windows to wait for an intact SIP while bytes do arrive
-
-
-class LinkStatus(Enum):
-    """The connection's life, after Supervisor's process states."""
-
-    CONNECTING = "connecting"
-    CONNECTED = "connected"
-    BACKOFF = "backoff"  # lost; waiting before the next reconnect attempt
-    FATAL = "fatal"  # lost and given up: the retry limit is reached
-    CLOSED = "closed"
-
-
-@dataclass(frozen=True)
-class LinkState:
-    status: LinkStatus
-    reason: str  # why the link is in this status, for humans
-    since_s: float  # [s, clock] when it entered this status
-    sessions: int  # successful connections so far (1 after connect)
-
-
-@dataclass(frozen=True)
-class RobotState:
-    """Everything one SIP said, timestamped with the client's clock on arrival."""
-
-    time_s: float  # [s, clock] when the SIP arrived
-    sip_count: int  # SIPs received since the client connected, all sessions
-    session: int  # which connection delivered it (1 = the first)
-    x_mm: float  # odometric pose, (0, 0, 0) at connect, continuous across reconnects
-    y_mm: float
-    theta_deg: float  # counter-clockwise, in (-180, 180]
-    vel_mm_s: float  # forward velocity
-    rot_vel_deg_s: float  # counter-clockwise rotational velocity
-    left_vel_mm_s: float
-    right_vel_mm_s: float
-    battery_v: float
-    left_stalled: bool
-    right_stalled: bool
-    front_bumpers: int  # one bit per segment, 1 = pressed
-    rear_bumpers: int
-    motors_enabled: bool
-    moving: bool  # the SIP type says the robot is moving
-    estop_pressed: bool
-    sonar: Mapping[int, SonarReading] = field(default_factory=dict)  # number -> latest
-
-    @property
-    def pose(self) -> Pose:
-        return (self.x_mm, self.y_mm, self.theta_deg)
-
-    @property
-    def stalled(self) -> bool:
-        return self.left_stalled or self.right_stalled
-
-    def sonar_ranges_mm(self, numbers: Sequence[int], max_age_s: float) -> dict[int, float]:
-        """Ranges [mm] of the given sonars heard within ``max_age_s`` [s] of this SIP."""
-        return {
-            n: r.range_mm
-            for n, r in self.sonar.items()
-            if n in numbers and self.time_s - r.timestamp_s <= max_age_s
-        }
-
-
-def compose(a: Pose, b: Pose) -> Pose:
-    """Pose ``b`` given in the frame of pose ``a``, expressed in a's parent frame."""
-    th = math.radians(a[2])
-    return (
-        a[0] + b[0] * math.cos(th) - b[1] * math.sin(th),
-        a[1] + b[0] * math.sin(th) + b[1] * math.cos(th),
-        normalize_deg(a[2] + b[2]),
-    )
-
-
-def relative(origin: Pose, p: Pose) -> Pose:
-    """Pose ``p`` seen from ``origin`` (the inverse of ``compose``)."""
-    th = math.radians(origin[2])
-    dx, dy = p[0] - origin[0], p[1] - origin[1]
-    return (
-        dx * math.cos(th) + dy * math.sin(th),
-        -dx * math.sin(th) + dy * math.cos(th),
-        normalize_deg(p[2] - origin[2]),
-    )
-
-
-def port_problem(url: str, exc: BaseException) -> str:
-    """A one-line explanation of why ``url`` did not open, with what to check."""
-    text = str(exc)
-    code = getattr(exc, "errno", None)
-    lowered = text.lower()
-    if code == errno.ENOENT or "no such file" in lowered:
-        return f"serial port {url} does not exist: check the cable and the device name (ls /dev/tty*)"
-    if code == errno.EACCES or "permission denied" in lowered:
-        return (
-            f"permission denied on serial port {url}: "
-            "add your user to the 'dialout' group, then log in again"
-        )
-    if code == errno.EBUSY or "busy" in lowered:
-        return f"serial port {url} is busy: another program (MobileSim client, minicom?) holds it"
-    if "connection refused" in lowered:
-        return f"nothing listens at {url}: is MobileSim (TCP port 8101) or the robot's server running?"
-    return f"cannot open port {url}: {text.strip() or type(exc).__name__}"
-
-
-def _set_timeout(port, timeout_s: float) -> None:
-    # Setting pyserial's timeout reconfigures the port: only when it changes.
-    if port.timeout != timeout_s:
-        port.timeout = timeout_s
 
 
 class PioneerClient:
@@ -217,20 +91,20 @@ class PioneerClient:
             )
         self.url = port_url
         self._clock = clock
-        self._overrides = dict(params_overrides or {})
         self._baud = baud
         self.sip_timeout_s = float(sip_timeout_s)
         self.sip_stale_s = float(sip_stale_s)
         self._pulse_interval_s = float(pulse_interval_s)
         self._read_timeout_s = float(read_timeout_s)
-        self._reply_timeout_s = float(reply_timeout_s)
-        self._handshake_tries = int(handshake_tries)
-        self._handshake_budget_s = float(handshake_budget_s)
-        self._open_timeout_s = float(open_timeout_s)
         self._backoff_s = tuple(backoff_s) or (1.0,)
         self._max_reconnect_attempts = int(max_reconnect_attempts)
         self._stop_at_exit = stop_at_exit
         self._warn = warn or _log.warning
+        self._opening = SessionOpening(
+            port_url, clock, baud=baud, read_timeout_s=read_timeout_s, reply_timeout_s=reply_timeout_s,
+            open_timeout_s=open_timeout_s, tries=handshake_tries, budget_s=handshake_budget_s,
+            params_overrides=params_overrides, warn=self._warn,
+        )
 
         self.identity: RobotIdentity | None = None
         self.params: RobotParams | None = None
@@ -243,15 +117,10 @@ class PioneerClient:
         self._closing = False
         self._last_sent_s = clock.now()
         self._last_sip_s = clock.now()
-        self._sip_count = 0
         self._stale_stop_s: float | None = None  # [s, clock] when stale SIPs made us send STOP
         self._stale_estop_sent = False
         self._receiver = PacketReceiver()
-        self._backlog: list[bytes] = []  # packets read ahead during the handshake
-        self._odometry: OdometryTracker | None = None
-        self._session_origin: Pose | None = None
-        self._pose_offset: Pose = (0.0, 0.0, 0.0)
-        self._sonar = SonarMerger()
+        self._states = SipStates()
         self._threads: list[threading.Thread] = []
 
     # -- life cycle
@@ -394,25 +263,14 @@ class PioneerClient:
 
     def wait_for_sips(self, count: int, timeout_s: float) -> RobotState | None:
         """Wait for ``count`` more SIPs; the newest state, or None on timeout."""
-        target = self._sip_count + count
+        target = self._states.sip_count + count
         return self.wait_for_state(lambda st: st.sip_count >= target, timeout_s)
 
     # -- one connection session
-    def _open_port(self):
-        try:
-            return serial.serial_for_url(self.url, baudrate=self._baud, timeout=self._read_timeout_s)
-        except ValueError as exc:
-            raise PortError(
-                f"port {self.url}: {exc}; use a device (/dev/ttyS0), socket://HOST:8101 (MobileSim) "
-                "or fakepioneer://NAME"
-            ) from None
-        except (serial.SerialException, OSError) as exc:
-            raise PortError(port_problem(self.url, exc)) from None
-
     def _start_session(self) -> None:
-        port = self._open_port()
+        port = open_port(self.url, self._baud, self._read_timeout_s)
         try:
-            identity, params, receiver, first = self._shake_hands_and_open(port)
+            opened = self._opening.run(port)
         except (serial.SerialException, OSError) as exc:
             self._close_quietly(port)
             raise PortError(f"port {self.url} failed during the handshake: {exc}") from None
@@ -421,90 +279,22 @@ class PioneerClient:
             raise
         with self._write_lock:
             self._port = port
-            self._receiver = receiver
-            self.identity, self.params = identity, params
-            self._odometry = OdometryTracker(params)
-            self._session_origin = None
+            self._receiver = opened.receiver
+            self.identity, self.params = opened.identity, opened.params
+            self._states.begin_session(opened.params)
             self._stale_stop_s = None
             self._stale_estop_sent = False
             self._last_sent_s = self._clock.now()
         sessions = self._link.sessions + 1
         self._last_sip_s = self._clock.now()
         self._link = LinkState(
-            LinkStatus.CONNECTED, f"connected to {identity.name} on {self.url}", self._clock.now(), sessions
+            LinkStatus.CONNECTED, f"connected to {opened.identity.name} on {self.url}", self._clock.now(), sessions
         )
-        self._notify_link()
-        later, self._backlog = self._backlog, []
-        for payload in [first, *later]:
+        self._clock.notify()
+        for payload in opened.packets:
             if is_sip(payload):
                 self._on_sip(payload)
         self.send(cmd.enable(True))
-
-    def _handshake(self, port) -> RobotIdentity:
-        return Handshake(
-            self.url, self._clock, self, baud=self._baud, reply_timeout_s=self._reply_timeout_s,
-            tries=self._handshake_tries, budget_s=self._handshake_budget_s,
-        ).run(port)
-
-    def _forget_backlog(self) -> None:
-        self._backlog.clear()
-
-    def _shake_hands_and_open(self, port) -> tuple[RobotIdentity, RobotParams, PacketReceiver, bytes]:
-        """Handshake, then OPEN and the first SIP. A lost OPEN leaves the robot
-        waiting for it, and anything else sent then (a PULSE is a SYNC0) restarts its
-        handshake, so the whole round is repeated rather than OPEN alone."""
-        for _round in range(_OPEN_ROUNDS):
-            identity = self._handshake(port)
-            params = params_for(identity.robot_class, identity.subclass, self._overrides, warn=self._warn)
-            receiver = PacketReceiver()
-            first = self._open_servers(port, receiver, params)
-            if first is not None:
-                return identity, params, receiver, first
-        raise HandshakeError(
-            f"robot {identity.name} on {self.url} answered the handshake but sent no SIP within "
-            f"{self._open_timeout_s:.1f} s of OPEN, {_OPEN_ROUNDS} times: power-cycle the robot"
-        )
-
-    def _open_servers(self, port, receiver: PacketReceiver, params: RobotParams) -> bytes | None:
-        """OPEN, then wait for the first SIP; its payload, or None if none came."""
-        self._write_raw(port, cmd.open_())
-        deadline = self._clock.now() + self._open_timeout_s
-        heard, windows = 0, 1
-        while True:
-            if self._clock.now() >= deadline:
-                if not heard or windows >= _OPEN_WINDOWS:
-                    return None
-                # Bytes arrive but no intact SIP yet: a noisy line, not a lost OPEN.
-                heard, windows = 0, windows + 1
-                deadline += self._open_timeout_s
-            payload, got = self._read_packet(port, receiver, deadline - self._clock.now())
-            heard += got
-            if payload is not None and is_sip(payload):
-                try:
-                    decode_sip(payload, params)
-                except PacketError:
-                    continue
-                return payload
-
-    def _read_packet(self, port, receiver: PacketReceiver, timeout_s: float) -> tuple[bytes | None, int]:
-        """The next packet within ``timeout_s`` [s], and how many raw bytes arrived.
-        Packets that arrived together with it wait in ``self._backlog``."""
-        deadline = self._clock.now() + timeout_s
-        got = 0
-        while not self._backlog:
-            remaining = deadline - self._clock.now()
-            if remaining <= 0:
-                return None, got
-            _set_timeout(port, min(self._read_timeout_s, remaining))
-            data = port.read(max(1, port.in_waiting))
-            got += len(data)
-            self._backlog += receiver.data_received(data) if data else receiver.flush()
-        return self._backlog.pop(0), got
-
-    def _write_raw(self, port, frame: bytes) -> None:
-        with self._write_lock:
-            port.write(frame)
-            self._last_sent_s = self._clock.now()
 
     # -- the link thread
     def _link_loop(self) -> None:
@@ -520,7 +310,7 @@ class PioneerClient:
     def _read_once(self) -> None:
         port = self._port
         try:
-            _set_timeout(port, self._read_timeout_s)
+            set_timeout(port, self._read_timeout_s)
             data = port.read(max(1, port.in_waiting))
         except (serial.SerialException, OSError, AttributeError, TypeError) as exc:
             if not self._closing:
@@ -554,48 +344,15 @@ class PioneerClient:
             self._send_now(cmd.e_stop())
 
     def _on_sip(self, payload: bytes) -> None:
-        params, tracker = self.params, self._odometry
-        assert params is not None and tracker is not None
-        try:
-            sip = decode_sip(payload, params)
-        except PacketError:
-            return  # a SIP variant or a torn packet: the next one follows in 100 ms
         now = self._clock.now()
-        raw = tracker.update(sip)
-        if self._session_origin is None:
-            self._session_origin = raw
-        x, y, th = compose(self._pose_offset, relative(self._session_origin, raw))
-        self._sonar.update(sip, now)
-        self._sip_count += 1
+        state = self._states.state_from(payload, now, self._link.sessions)
+        if state is None:
+            return  # a SIP variant or a torn packet: the next one follows in 100 ms
         self._last_sip_s = now
         if self._stale_stop_s is not None:
             self._warn(f"robot on {self.url} heard again after {now - self._stale_stop_s:.1f} s stopped")
             self._stale_stop_s = None
             self._stale_estop_sent = False
-        rot_vel = sip.rot_vel_deg_s
-        if rot_vel is None:
-            rot_vel = math.degrees((sip.right_vel_mm_s - sip.left_vel_mm_s) / 2.0 * params.diff_conv_factor)
-        state = RobotState(
-            time_s=now,
-            sip_count=self._sip_count,
-            session=self._link.sessions,
-            x_mm=x,
-            y_mm=y,
-            theta_deg=th,
-            vel_mm_s=sip.vel_mm_s,
-            rot_vel_deg_s=rot_vel,
-            left_vel_mm_s=sip.left_vel_mm_s,
-            right_vel_mm_s=sip.right_vel_mm_s,
-            battery_v=sip.battery_exact_v if sip.battery_exact_v is not None else sip.battery_v,
-            left_stalled=sip.left_stalled,
-            right_stalled=sip.right_stalled,
-            front_bumpers=sip.front_bumpers,
-            rear_bumpers=sip.rear_bumpers,
-            motors_enabled=sip.motors_enabled,
-            moving=sip.moving,
-            estop_pressed=sip.estop_pressed,
-            sonar=self._sonar.readings(),
-        )
         with self._state_lock:
             self._state = state
         self._clock.notify()
@@ -608,7 +365,7 @@ class PioneerClient:
     def _lose(self, reason: str) -> None:
         state = self.state
         if state is not None:
-            self._pose_offset = state.pose
+            self._states.continue_from(state.pose)
         self._close_port()
         self._warn(f"robot link lost: {reason}")
         self._set_link(LinkStatus.BACKOFF, reason)
@@ -650,9 +407,6 @@ class PioneerClient:
     # -- small things
     def _set_link(self, status: LinkStatus, reason: str) -> None:
         self._link = LinkState(status, reason, self._clock.now(), self._link.sessions)
-        self._notify_link()
-
-    def _notify_link(self) -> None:
         self._clock.notify()
 
     def _close_port(self) -> None:

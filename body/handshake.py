@@ -36,13 +36,13 @@ QUIET_BACKOFF_S = (0.1, 0.2, 0.4)  # [s] waits after rounds that heard nothing, 
 
 
 class PacketLink(Protocol):
-    """What the handshake needs of the client: raw writes and packet reads."""
+    """What the handshake needs of the session opening: raw writes and packet reads."""
 
-    def _write_raw(self, port, frame: bytes) -> None: ...
+    def write_raw(self, port, frame: bytes) -> None: ...
 
-    def _read_packet(self, port, receiver: PacketReceiver, timeout_s: float) -> tuple[bytes | None, int]: ...
+    def read_packet(self, port, receiver: PacketReceiver, timeout_s: float) -> tuple[bytes | None, int]: ...
 
-    def _forget_backlog(self) -> None: ...
+    def forget_backlog(self) -> None: ...
 
 
 class Handshake:
@@ -78,8 +78,8 @@ class Handshake:
     def run(self, port) -> RobotIdentity:
         link = self._link
         receiver = PacketReceiver()
-        link._forget_backlog()
-        link._write_raw(port, cmd.close())
+        link.forget_backlog()
+        link.write_raw(port, cmd.close())
         started_s = self._clock.now()
         quiet_rounds = 0
         while True:
@@ -106,10 +106,10 @@ class Handshake:
     def _round(self, port, receiver: PacketReceiver) -> tuple[RobotIdentity | None, PacketReceiver]:
         """SYNC0 and onwards until a reply is missing; the identity on success."""
         link = self._link
-        link._write_raw(port, cmd.sync(cmd.SYNC0))
+        link.write_raw(port, cmd.sync(cmd.SYNC0))
         step = 0
         while True:
-            payload, got = link._read_packet(port, receiver, self._reply_timeout_s)
+            payload, got = link.read_packet(port, receiver, self._reply_timeout_s)
             self._raw_bytes += got
             if payload is None:
                 return None, receiver
@@ -117,20 +117,20 @@ class Handshake:
                 if not self._closed_running:
                     # An earlier session still runs: end it, let the robot fall
                     # quiet, forget what it sent meanwhile.
-                    link._write_raw(port, cmd.close())
+                    link.write_raw(port, cmd.close())
                     self._closed_running = True
                     self._clock.sleep(self._reply_timeout_s)
                     port.reset_input_buffer()
                     self._count(receiver)
                     receiver = PacketReceiver()
-                    link._forget_backlog()
+                    link.forget_backlog()
                 return None, receiver
             self._seen.append(f"0x{payload[0]:02X}")
             if step == 0 and payload == bytes((cmd.SYNC0,)):
-                link._write_raw(port, cmd.sync(cmd.SYNC1))
+                link.write_raw(port, cmd.sync(cmd.SYNC1))
                 step = 1
             elif step == 1 and payload == bytes((cmd.SYNC1,)):
-                link._write_raw(port, cmd.sync(cmd.SYNC2))
+                link.write_raw(port, cmd.sync(cmd.SYNC2))
                 step = 2
             elif step == 2 and payload[:1] == bytes((SYNC2_REPLY,)):
                 try:

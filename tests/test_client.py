@@ -14,7 +14,9 @@ import os
 import pytest
 
 from body.arcos import commands as cmd
-from body.client import LinkStatus, PioneerClient, compose, port_problem, relative
+from body.client import LinkStatus, PioneerClient
+from body.port import port_problem
+from body.robotstate import compose, relative
 from body.errors import HandshakeError, PortError
 from body.fakerobot import register_fake_robot, unregister_fake_robot
 from memory.clock import RealClock, VirtualClock

@@ -12,7 +12,7 @@ from body.arcos.params import params_for
 from body.arcos.receiver import PacketReceiver
 from body.arcos.identity import decode_sync2_reply
 from body.arcos.sip import OdometryTracker, decode_sip, is_sip
-from body.client import compose, relative
+from body.robotstate import compose, relative
 from body.fakerobot import (
     DriveLimits,
     FakePioneer,
