@@ -17,14 +17,12 @@ The connection follows ARIA's ``ArRobot``:
    with growing back-off (1, 2, 4, 8 s) until a retry limit, after which the link
    is FATAL.
 
-A link can die one way: the robot's SIPs stop while our commands still reach it.
-Then the robot drives on blind, and every PULSE (or handshake SYNC0, the same
-command 0 to an open robot) feeds its watchdog. So SIPs older than ``sip_stale_s``
-(default 1 s, below the robot's 2 s watchdog) make the client send STOP, then
-E_STOP (the robot cannot be seen, so it counts as still moving), and then nothing
-else: no PULSE, no command, until a fresh SIP arrives, so the robot's own watchdog
-halts it too. Every handshake begins with CLOSE, so a session the robot still
-keeps open is ended rather than kept alive by the SYNC packets.
+A link can die one way: the robot's SIPs stop while our commands still reach it,
+and every PULSE (or handshake SYNC0, the same command 0 to an open robot) feeds
+the watchdog of a robot driving on blind. So SIPs older than ``sip_stale_s``
+(default 1 s, below the robot's 2 s watchdog) stop it blind (``body.blindstop``:
+STOP, E_STOP, then silence until a SIP arrives). Every handshake begins with CLOSE,
+so a session the robot still keeps open is ended, not kept alive by the SYNCs.
 
 All waiting goes through the injected clock; both threads are clock participants.
 """
@@ -43,6 +41,7 @@ from body.arcos.identity import RobotIdentity
 from body.arcos.params import RobotParams
 from body.arcos.receiver import PacketReceiver
 from body.arcos.sip import is_sip
+from body.blindstop import BlindStop
 from body.errors import BodyError, LinkLostError, PortError
 from body.handshake import HANDSHAKE_BUDGET_S, HANDSHAKE_TRIES
 from body.opening import SessionOpening
@@ -55,7 +54,6 @@ _log = logging.getLogger(__name__)
 SIP_TIMEOUT_S = 8.0  # [s] ARIA's connection timeout: no SIP for this long = link lost
 SIP_STALE_S = 1.0  # [s] no SIP for this long: stop the robot and stop feeding its watchdog
 ROBOT_WATCHDOG_S = 2.0  # [s] the firmware halts the drives after this long without a command
-ESTOP_AFTER_S = 0.2  # [s] after a stale-SIP STOP, E_STOP this much later
 PULSE_INTERVAL_S = 0.5  # [s] send PULSE when nothing else was sent for this long
 BACKOFF_S = (1.0, 2.0, 4.0, 8.0)  # [s] waits before reconnect attempts 1, 2, 3, 4..
 
@@ -117,8 +115,7 @@ class PioneerClient:
         self._closing = False
         self._last_sent_s = clock.now()
         self._last_sip_s = clock.now()
-        self._stale_stop_s: float | None = None  # [s, clock] when stale SIPs made us send STOP
-        self._stale_estop_sent = False
+        self._blind = BlindStop()
         self._receiver = PacketReceiver()
         self._states = SipStates()
         self._threads: list[threading.Thread] = []
@@ -207,7 +204,7 @@ class PioneerClient:
     @property
     def sips_stale(self) -> bool:
         """True while SIPs are older than ``sip_stale_s``: commands are refused."""
-        return self._stale_stop_s is not None
+        return self._blind.active
 
     @property
     def clock(self) -> Clock:
@@ -230,7 +227,7 @@ class PioneerClient:
     def send(self, frame: bytes) -> bool:
         """Write one command packet; False (nothing written) while the link is down
         or the SIPs are stale (the robot cannot be seen: only STOP and E_STOP go out)."""
-        if self._stale_stop_s is not None and frame not in (cmd.stop(), cmd.e_stop()):
+        if self._blind.refuses(frame):
             return False
         return self._send_now(frame)
 
@@ -282,8 +279,7 @@ class PioneerClient:
             self._receiver = opened.receiver
             self.identity, self.params = opened.identity, opened.params
             self._states.begin_session(opened.params)
-            self._stale_stop_s = None
-            self._stale_estop_sent = False
+            self._blind.clear(self._clock.now())
             self._last_sent_s = self._clock.now()
         sessions = self._link.sessions + 1
         self._last_sip_s = self._clock.now()
@@ -331,17 +327,15 @@ class PioneerClient:
 
     def _stop_blind(self, silent_s: float) -> None:
         """SIPs are stale: STOP, E_STOP a little later, then stay quiet."""
-        now = self._clock.now()
-        if self._stale_stop_s is None:
-            self._stale_stop_s = now
+        first = not self._blind.active
+        frame = self._blind.due(self._clock.now())
+        if first:
             self._warn(
                 f"no SIP from the robot on {self.url} for {silent_s:.1f} s: stopping it and "
                 "sending nothing more until it is heard again"
             )
-            self._send_now(cmd.stop())
-        elif not self._stale_estop_sent and now - self._stale_stop_s >= ESTOP_AFTER_S:
-            self._stale_estop_sent = True
-            self._send_now(cmd.e_stop())
+        if frame is not None:
+            self._send_now(frame)
 
     def _on_sip(self, payload: bytes) -> None:
         now = self._clock.now()
@@ -349,10 +343,9 @@ class PioneerClient:
         if state is None:
             return  # a SIP variant or a torn packet: the next one follows in 100 ms
         self._last_sip_s = now
-        if self._stale_stop_s is not None:
-            self._warn(f"robot on {self.url} heard again after {now - self._stale_stop_s:.1f} s stopped")
-            self._stale_stop_s = None
-            self._stale_estop_sent = False
+        blind_s = self._blind.clear(now)
+        if blind_s is not None:
+            self._warn(f"robot on {self.url} heard again after {blind_s:.1f} s stopped")
         with self._state_lock:
             self._state = state
         self._clock.notify()

@@ -11,6 +11,7 @@ import itertools
 import pytest
 
 from body.arcos import commands as cmd
+from body.blindstop import BlindStop
 from body.client import LinkStatus, PioneerClient
 from body.controller import BodyController
 from body.errors import BodyError, LinkLostError
@@ -105,3 +106,17 @@ def test_a_stale_bound_not_below_the_robot_watchdog_is_refused(bound_s):
     with pytest.raises(BodyError, match="sip_stale_s") as caught:
         PioneerClient("fakepioneer://unused", VirtualClock(), stop_at_exit=False, sip_stale_s=bound_s)
     assert "\n" not in str(caught.value)
+
+
+def test_the_blind_stop_is_stop_then_one_e_stop_then_silence_until_seen():
+    blind = BlindStop(estop_after_s=0.2)
+    assert not blind.active and not blind.refuses(cmd.vel(100))
+    assert blind.due(10.0) == cmd.stop()
+    assert blind.active and blind.refuses(cmd.pulse()) and blind.refuses(cmd.vel(100))
+    assert not blind.refuses(cmd.stop()) and not blind.refuses(cmd.e_stop())
+    assert blind.due(10.1) is None
+    assert blind.due(10.25) == cmd.e_stop()
+    assert blind.due(11.0) is None
+    assert blind.clear(11.5) == pytest.approx(1.5)
+    assert not blind.active and blind.clear(12.0) is None
+    assert blind.due(13.0) == cmd.stop()  # blind again: the whole sequence again
