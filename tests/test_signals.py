@@ -58,18 +58,25 @@ def test_old_handlers_are_restored():
 
 
 def test_only_the_chosen_signals_are_taken():
+    terminate_before = signal.getsignal(signal.SIGTERM)
+    interrupt_before = signal.getsignal(signal.SIGINT)
     with ShutdownSignals(signals=[signal.SIGUSR1]) as shutdown:
-        assert signal.getsignal(signal.SIGTERM) is not shutdown._record
+        assert signal.getsignal(signal.SIGTERM) is terminate_before
+        assert signal.getsignal(signal.SIGINT) is interrupt_before
+        assert signal.getsignal(signal.SIGUSR1) == shutdown._record  # a bound method: equal, never identical
         os.kill(os.getpid(), signal.SIGUSR1)
         assert shutdown.signal_name == "SIGUSR1"
 
 
 def test_must_be_entered_on_the_main_thread():
     failures = []
+    terminate_before = signal.getsignal(signal.SIGTERM)
+    interrupt_before = signal.getsignal(signal.SIGINT)
+    shutdown = ShutdownSignals()  # built on the main thread, entered on another
 
     def enter() -> None:
         try:
-            with ShutdownSignals():
+            with shutdown:
                 pass
         except RuntimeError as exc:
             failures.append(str(exc))
@@ -78,7 +85,9 @@ def test_must_be_entered_on_the_main_thread():
     thread.start()
     thread.join()
     assert failures and "main thread" in failures[0]
-    assert signal.getsignal(signal.SIGTERM) is not None
+    # the refused entry left every handler as it was
+    assert signal.getsignal(signal.SIGTERM) is terminate_before
+    assert signal.getsignal(signal.SIGINT) is interrupt_before
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])

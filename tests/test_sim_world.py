@@ -43,10 +43,18 @@ def test_default_is_the_thesis_arena():
 
 
 def test_look_alike_posters_share_one_surface():
+    """The map poster hangs on the west and the east wall with one surface (so the
+    two views look alike); every other poster has a surface of its own."""
     world = load_world("default")
-    posters = [w for w in world.walls if w.surface.texture == "poster"]
-    surfaces = [w.surface for w in posters]
-    assert any(surfaces.count(s) >= 2 for s in surfaces)
+    posters = {w.name: w for w in world.walls if w.surface.texture == "poster"}
+    look_alikes = {"poster-map-w", "poster-map-e"}
+    assert look_alikes <= set(posters)
+    west, east = posters["poster-map-w"], posters["poster-map-e"]
+    assert west.surface == east.surface
+    assert (west.start, west.end) != (east.start, east.end)
+    others = [w.surface for name, w in posters.items() if name not in look_alikes]
+    assert others and west.surface not in others
+    assert len(set(others)) == len(others)
 
 
 def test_scenarios_mirror_section_5_4():
