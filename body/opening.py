@@ -10,6 +10,7 @@ is noisy rather than the OPEN lost, and the wait is extended.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import Callable, Mapping
 
 from body.arcos import commands as cmd
@@ -58,12 +59,11 @@ class SessionOpening:
     ) -> None:
         self.url = url
         self._clock = clock
-        self._baud = baud
+        self._handshake = partial(
+            Handshake, url, clock, self, baud=baud, reply_timeout_s=reply_timeout_s, tries=tries, budget_s=budget_s
+        )
         self._read_timeout_s = float(read_timeout_s)
-        self._reply_timeout_s = float(reply_timeout_s)
         self._open_timeout_s = float(open_timeout_s)
-        self._tries = int(tries)
-        self._budget_s = float(budget_s)
         self._overrides = dict(params_overrides or {})
         self._warn = warn
         self._backlog: list[bytes] = []  # packets read ahead of the one asked for
@@ -71,10 +71,7 @@ class SessionOpening:
     def run(self, port) -> OpenedSession:
         self._backlog = []
         for _round in range(OPEN_ROUNDS):
-            identity = Handshake(
-                self.url, self._clock, self, baud=self._baud, reply_timeout_s=self._reply_timeout_s,
-                tries=self._tries, budget_s=self._budget_s,
-            ).run(port)
+            identity = self._handshake().run(port)
             params = params_for(identity.robot_class, identity.subclass, self._overrides, warn=self._warn)
             receiver = PacketReceiver()
             first = self._open_servers(port, receiver, params)
