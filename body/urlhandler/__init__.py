@@ -2,5 +2,6 @@
 
 pyserial finds a handler for ``scheme://`` by importing ``protocol_<scheme>`` from
 each package in ``serial.protocol_handler_packages``; ``body.fakerobot`` and
-``body.client`` append this package there when they are imported.
+``body.port`` (which the client opens ports with) append this package there when
+they are imported.
 """
