@@ -17,21 +17,17 @@ from hypothesis import strategies as st
 
 from body.arcos.packet import decode_packet, encode_packet
 from body.arcos.params import MODELS
-from body.arcos.sip import (
-    OdometryTracker,
+from body.arcos.angles import normalize_deg
+from body.arcos.identity import (
+    _CONFIG_WIRE,
     RobotConfig,
     RobotIdentity,
-    SonarMerger,
-    _CONFIG_WIRE,
     decode_config,
-    decode_sip,
     decode_sync2_reply,
     encode_config,
-    encode_sip,
     encode_sync2_reply,
-    is_sip,
-    normalize_deg,
 )
+from body.arcos.sip import OdometryTracker, SonarMerger, decode_sip, encode_sip, is_sip
 from body.errors import PacketError
 
 UNIT = MODELS["p3dx-sh"]  # every conversion factor 1 except the angle
@@ -121,6 +117,15 @@ def test_truncated_or_foreign_packets_raise_packet_error(payload: bytes) -> None
     with pytest.raises(PacketError) as caught:
         decode_sip(payload, UNIT)
     assert "\n" not in str(caught.value)
+
+
+@pytest.mark.parametrize(
+    "angle_deg, folded_deg",
+    [(180.0, 180.0), (-180.0, 180.0), (540.0, 180.0), (-540.0, 180.0), (179.5, 179.5), (-179.5, -179.5),
+     (360.0, 0.0), (-190.0, 170.0), (190.0, -170.0)],
+)
+def test_normalize_deg_folds_into_minus_180_exclusive_to_180_inclusive(angle_deg, folded_deg) -> None:
+    assert normalize_deg(angle_deg) == folded_deg
 
 
 def test_is_sip_accepts_every_0x3s_type() -> None:
