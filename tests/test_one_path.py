@@ -20,8 +20,10 @@ from brain.systemd import SystemdNotifier
 from memory import names
 from memory.clock import ManualClock
 from memory.store import Memory
-from tests.test_process_cli import MOVES, small_model  # noqa: F401 (a fixture)
-from tests.test_systemd import notify_socket, received  # noqa: F401 (a fixture)
+from tests.test_process_cli import MOVES, small_model
+from tests.test_systemd import notify_socket, received
+
+__all__ = ["small_model", "notify_socket"]  # fixtures shared with their own test modules
 
 
 class Started:
@@ -144,7 +146,7 @@ def test_shutdown_cancels_a_preparation_not_yet_begun():
     assert pending.cancelled()
 
 
-def test_the_daemon_pings_the_watchdog_on_its_clock(notify_socket):  # noqa: F811
+def test_the_daemon_pings_the_watchdog_on_its_clock(notify_socket):
     path, sock = notify_socket
     clock = ManualClock()
     notifier = SystemdNotifier({"NOTIFY_SOCKET": os.fspath(path), "WATCHDOG_USEC": "2000000"})
@@ -158,7 +160,7 @@ def test_the_daemon_pings_the_watchdog_on_its_clock(notify_socket):  # noqa: F81
     assert [received(sock) for _ in range(3)] == ["WATCHDOG=1"] * 3
 
 
-def test_the_daemon_navigates_on_a_model_its_worker_loaded(small_model, tmp_path):  # noqa: F811
+def test_the_daemon_navigates_on_a_model_its_worker_loaded(small_model, tmp_path):
     from brain.session import RobotSession
 
     config = BrainConfig()  # the built-in simulator
