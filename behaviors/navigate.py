@@ -13,7 +13,8 @@ uniformly at random, with the same localization and goal test.
 
 from __future__ import annotations
 
-from typing import Protocol
+from concurrent.futures import Future
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -21,6 +22,7 @@ from behaviors.base import ActionResult, ActionSet, Behaviour, Status
 from behaviors.picture import picture_before_action
 from memory import names
 from memory.clock import Clock
+from memory.staleness import Staleness
 from memory.store import Memory
 
 
@@ -36,29 +38,62 @@ class ActionSource(Protocol):
 
 
 class NavigateToGoal(Behaviour):
-    def __init__(self, memory: Memory, clock: Clock, navigator: ActionSource, actions: ActionSet,
-                 max_actions: int, max_time_s: float, timeout_s: float, camera_stale_s: float = 3.0,
-                 settle_s: float = 0.0) -> None:
+    def __init__(self, memory: Memory, clock: Clock, navigator: ActionSource | None, actions: ActionSet,
+                 max_actions: int, max_time_s: float, timeout_s: float,
+                 camera_staleness: Staleness | None = None, settle_s: float = 0.0,
+                 prepare: Callable[[], ActionSource] | None = None,
+                 background: Callable[[Callable[[], ActionSource]], Future] | None = None) -> None:
         """``settle_s`` [s]: the picture localized on is taken this long after the
-        last action ended at the earliest (``behaviors.picture``, the recorder's rule)."""
+        last action ended at the earliest (``behaviors.picture``, the recorder's rule).
+        ``camera_staleness``: when no picture for too long ends the run (the
+        session's one rule; by default the camera's 3 s, counted from the start).
+        Without a ``navigator``, ``setup()`` hands ``prepare`` (loading a model,
+        planning the goal: slow) to ``background`` and ``update()`` waits for it, so
+        the cycle never blocks; the run's clock starts when the navigator is ready."""
         super().__init__("navigate")
         self.memory = memory
         self.clock = clock
         self.navigator = navigator
+        self._prepare = prepare
+        self._background = background
+        self._pending: Future | None = None
         self.actions = actions
         self.max_actions = max_actions
         self.max_time_s = max_time_s
         self.timeout_s = timeout_s
-        self.camera_stale_s = camera_stale_s
+        self.camera_staleness = camera_staleness or Staleness.of_camera(memory, clock)
         self.settle_s = settle_s
         self.actions_taken = 0
         self.started_s = 0.0
         self.last_localization = None
 
+    def setup(self) -> None:
+        if self.navigator is None and self._pending is None and self._prepare is not None:
+            self._pending = self._background(self._prepare)
+
+    def shutdown(self) -> None:
+        if self._pending is not None:
+            self._pending.cancel()
+            self._pending = None
+
     def initialise(self) -> None:
         self.started_s = self.clock.now()
         self.actions_taken = 0
         self.reason = ""
+
+    def _navigator_ready(self) -> bool:
+        """False while the navigator is being prepared; raises what preparing raised."""
+        if self.navigator is not None:
+            return True
+        if self._pending is None:
+            raise RuntimeError("no navigator: neither given nor being prepared")
+        if not self._pending.done():
+            self.reason = "preparing: loading the model and planning the goal"
+            return False
+        pending, self._pending = self._pending, None
+        self.navigator = pending.result()
+        self.initialise()
+        return True
 
     @property
     def elapsed_s(self) -> float:
@@ -70,14 +105,19 @@ class NavigateToGoal(Behaviour):
     def update(self) -> Status:
         if self.request is not None:
             return Status.RUNNING
+        try:
+            if not self._navigator_ready():
+                return Status.RUNNING
+        except Exception as exc:  # the model or the goal would not load: this run fails, the brain goes on
+            self.reason = f"cannot navigate: {exc}"
+            return Status.FAILURE
         if self.actions_taken >= self.max_actions:
             self.reason = f"gave up: {self.actions_taken} actions without reaching the goal"
             return Status.FAILURE
         if self.elapsed_s > self.max_time_s:
             self.reason = f"gave up: {self.elapsed_s:.0f} s without reaching the goal"
             return Status.FAILURE
-        age = self.memory.age(names.CAMERA_FRAME)
-        if age is None and self.elapsed_s > self.camera_stale_s or age is not None and age > self.camera_stale_s:
+        if self.camera_staleness.is_stale(since_s=self.started_s):
             self.reason = "stopped: the camera delivers no pictures"
             return Status.FAILURE
         frame = self._fresh_frame()
@@ -99,6 +139,6 @@ class NavigateToGoal(Behaviour):
             self.request = None
             self.actions_taken += 1
             self.navigator.report(result.request.action, result.outcome)
-        elif result.request.source == "avoid" and self.status is Status.RUNNING and self.actions_taken:
+        elif result.request.is_safety and self.status is Status.RUNNING and self.actions_taken:
             # The enforced back-off moved the robot too: the belief must follow it.
             self.navigator.report(result.request.action, result.outcome)

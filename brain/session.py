@@ -10,7 +10,9 @@ parts are chosen.
 from __future__ import annotations
 
 import logging
-import math
+import os
+import threading
+from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -21,8 +23,6 @@ from behaviors.escape import BodyShape
 from behaviors.explore import Explore
 from behaviors.navigate import NavigateToGoal
 from behaviors.teleop import Teleop
-from body.arcos.commands import e_stop
-from body.arcos.sip import normalize_deg
 from body.client import PioneerClient
 from body.controller import BodyController
 from body.fakerobot import register_fake_robot, unregister_fake_robot
@@ -32,64 +32,19 @@ from brain.loop import Brain
 from memory import names
 from memory.clock import Clock, RealClock, VirtualClock
 from memory.dataset import DatasetWriter
+from memory.staleness import Staleness
 from memory.store import Memory
 from sensors.camera import Camera
 from sensors.integrator import CameraReader, RobotStateWriter
 
 log = logging.getLogger("brain.session")
 
-_STOP_SETTLE_S = 1.0  # [s] after a stop, wait at most this long for the wheels to stand still
 
-
-class BodyActions:
-    """The Brain's ``ActionBody`` over the body controller: one discrete action at a
-    time; a stop mid-action ends it as "stopped" with what odometry achieved."""
-
-    def __init__(self, controller: BodyController, client: PioneerClient, clock: Clock) -> None:
-        """The controller's own obstacle reflex (E_STOP when a forward sonar is too
-        near) ends a move as "obstacle" even between two Brain cycles; the avoid
-        behaviour then enforces the back-off."""
-        self.controller = controller
-        self.client = client
-        self.clock = clock
-        self._start_pose = None
-        self._stopped_at_s: float | None = None
-
-    def start_action(self, distance_mm: float, rotation_deg: float, timeout_s: float) -> None:
-        state = self.client.state
-        self._start_pose = state.pose if state else (0.0, 0.0, 0.0)
-        self._stopped_at_s = None
-        if rotation_deg:
-            self.controller.start_turn(rotation_deg, timeout_s)
-        else:
-            self.controller.start_move(distance_mm, timeout_s, check_obstacle=distance_mm > 0)
-
-    def _achieved(self) -> tuple[float, float]:
-        x0, y0, theta0 = self._start_pose
-        state = self.client.state
-        x, y, theta = state.pose if state else self._start_pose
-        heading = math.radians(theta0)
-        distance = (x - x0) * math.cos(heading) + (y - y0) * math.sin(heading)
-        return distance, normalize_deg(theta - theta0)
-
-    def poll_action(self) -> tuple[str, float, float] | None:
-        if self._stopped_at_s is not None:
-            state = self.client.state
-            if state is not None and state.moving and self.clock.now() - self._stopped_at_s < _STOP_SETTLE_S:
-                return None
-            self._stopped_at_s = None
-            return ("stopped", *self._achieved())
-        result = self.controller.poll()
-        if result is None:
-            return None
-        return result.outcome, result.distance_mm, result.rotation_deg
-
-    def stop(self, emergency: bool = False) -> None:
-        if self.controller.busy:
-            self._stopped_at_s = self.clock.now()
-        if emergency:
-            self.client.send(e_stop())
-        self.controller.stop()
+@dataclass(frozen=True)
+class NavigationStart:
+    behaviour: NavigateToGoal
+    model_folder: Path
+    notice: str | None  # about the goal picture (scaled down), or None
 
 
 @dataclass
@@ -162,6 +117,7 @@ class RobotSession:
                                         max_bytes=int(config.daemon.memory_log_max_mb * 2**20),
                                         min_interval_s={names.CAMERA_FRAME: 1.0})
         self.memory = Memory(clock, log=self.memory_log, max_entries_by_name={names.CAMERA_FRAME: 8})
+        self.camera_staleness = Staleness.of_camera(self.memory, clock, config.camera.stale_after_s)
         self.actions = ActionSet.thesis(config.training.step_mm, config.training.turn_deg)
         self.arena: SimulatedArena | None = None
         self.client: PioneerClient | None = None
@@ -169,6 +125,8 @@ class RobotSession:
         self.brain: Brain | None = None
         self.avoid: AvoidObstacles | None = None
         self.recorder: DatasetWriter | None = None
+        self.teleop: Teleop | None = None
+        self._workers: list[threading.Thread] = []  # slow work off the loop thread
         self._record_truth = record_truth
         self._closers: list[Callable[[], None]] = []
         self._owner = None  # the opening thread's clock participation
@@ -212,15 +170,15 @@ class RobotSession:
                                         turn_timeout_s=config.training.action_timeout_s)
             camera = open_camera(config.camera.source, self.clock, self.arena, config.sim.seed)
             self.camera_reader = CameraReader(camera, self.memory, self.clock, config.camera.fps,
-                                              config.camera.stale_after_s).start()
+                                              self.camera_staleness).start()
             self._closers.append(self.camera_reader.stop)
             self.avoid = AvoidObstacles(self.memory, config.training.obstacle_range_mm,
                                         config.training.obstacle_backoff_mm, config.training.action_timeout_s,
                                         front_sonars=self.client.params.forward_sonars, shape=self.body_shape())
-            self.brain = Brain(self.clock, self.memory, BodyActions(controller, self.client, self.clock),
+            self.brain = Brain(self.clock, self.memory, controller,
                                safety=[self.avoid], period_s=config.daemon.cycle_period_s,
                                settle_s=min(0.3, 0.5 / config.camera.fps),
-                               camera_stale_s=config.camera.stale_after_s)
+                               camera_staleness=self.camera_staleness)
             self.memory.wait_newer(names.ROBOT_POSE, None, 5.0)
 
     def close(self) -> None:
@@ -228,7 +186,7 @@ class RobotSession:
         flushed: in that order."""
         with self.clock.participant():
             if self.brain is not None:
-                self.brain.halt()
+                self.brain.shutdown()
             if self.recorder is not None:
                 self.recorder.close()
                 self.recorder = None
@@ -238,6 +196,8 @@ class RobotSession:
                     closer()
                 except Exception as exc:  # keep closing the rest
                     log.warning("while closing: %s", exc)
+        while self._workers:  # a model half loaded is waited for, then dropped
+            self.clock.join(self._workers.pop(), timeout=60.0)
         if self.memory_log is not None:
             self.memory_log.close()
         owner, self._owner = self._owner, None
@@ -288,21 +248,79 @@ class RobotSession:
                             f"({reason}); what it recorded stays in the dataset")
 
     def start_teleop(self, record: bool, dataset: str | Path | None = None) -> Teleop:
-        teleop = Teleop(self.actions, self.config.training.action_timeout_s)
-        self.brain.set_mode("teleop", [teleop], recorder=self._open_recorder(dataset) if record else None)
-        return teleop
+        self.teleop = Teleop(self.actions, self.config.training.action_timeout_s)
+        self.brain.set_mode("teleop", [self.teleop], recorder=self._open_recorder(dataset) if record else None)
+        return self.teleop
 
     def set_recording(self, record: bool, dataset: str | Path | None = None) -> None:
         self.brain.recorder = self._open_recorder(dataset) if record else None
 
-    def start_navigation(self, navigator) -> NavigateToGoal:
-        """Testing mode towards the goal already set on ``navigator``."""
+    def teleop_key(self, key: str, dataset: str | Path | None = None) -> dict:
+        """One key of the teleop console, from the daemon's socket or this process's
+        console alike: ``record`` toggles recording (into ``dataset``), any other key
+        is a teleop command; teleop starts (not recording) unless it drives already."""
+        if self.teleop is None or self.brain.mode != "teleop":
+            self.start_teleop(record=False)
+        if key == "record":
+            self.set_recording(not self.brain.recorder, dataset)
+            return {"recording": bool(self.brain.recorder)}
+        self.teleop.command(key)
+        return {"key": key}
+
+    def start_navigation(self, navigator=None, prepare: Callable[[], object] | None = None) -> NavigateToGoal:
+        """Testing mode towards the goal already set on ``navigator``; or, given
+        ``prepare`` instead, on the navigator it returns, prepared on a worker thread
+        while the Brain cycles on (the behaviour waits for it)."""
         nav = self.config.navigation
         behaviour = NavigateToGoal(self.memory, self.clock, navigator, self.actions, nav.max_actions,
                                    nav.max_time_s, self.config.training.action_timeout_s,
-                                   self.config.camera.stale_after_s, settle_s=self.brain.settle_s)
+                                   self.camera_staleness, settle_s=self.brain.settle_s, prepare=prepare,
+                                   background=None if prepare is None else self.in_background)
         self.brain.set_mode("testing", [behaviour])
         return behaviour
+
+    def navigate(self, goal: str | os.PathLike | None, model: str | os.PathLike | None = None,
+                 planner: str | None = None, in_background: bool = False) -> "NavigationStart":
+        """``brain navigate``'s one path, standalone and in the daemon: testing mode
+        towards the goal picture file ``goal`` (None: a picture the camera takes now)
+        with the navigator of ``model`` (default: the config's). The goal picture is
+        checked here (a wrong size raises ``GoalPictureError``); loading the model and
+        planning the goal can take long: ``in_background`` (the daemon) does them off
+        the loop thread."""
+        from brain.navigators import fit_goal_picture, load_goal_picture, model_folder_of, open_navigator
+
+        folder = model_folder_of(self.config, model)
+        if goal is None:
+            picture, notice = fit_goal_picture(self.take_picture(), f"camera {self.config.camera.source}", folder)
+        else:
+            picture, notice = load_goal_picture(goal, folder)
+
+        def prepare():
+            navigator = open_navigator(self.config, folder, planner)
+            navigator.set_goal_picture(picture)
+            return navigator
+
+        behaviour = self.start_navigation(prepare=prepare) if in_background else self.start_navigation(prepare())
+        return NavigationStart(behaviour, folder, notice)
+
+    def in_background(self, work: Callable[[], object]) -> Future:
+        """Run ``work`` on a worker thread of the clock; its future holds the result.
+        On wall-clock time the loop cycles on meanwhile; on simulated time the world
+        stands still while it computes (a clock participant), so a run does not
+        depend on how long the work takes."""
+        future: Future = Future()
+
+        def run() -> None:
+            if not future.set_running_or_notify_cancel():
+                return
+            try:
+                future.set_result(work())
+            except BaseException as exc:  # handed to whoever waits for the result
+                future.set_exception(exc)
+
+        self._workers = [t for t in self._workers if t.is_alive()]
+        self._workers.append(self.clock.start_thread(run, "brain-worker"))
+        return future
 
     def stop_mode(self) -> None:
         self.brain.set_mode("idle", [])
