@@ -15,6 +15,9 @@ import bisect
 import csv
 import json
 import math
+import sys
+import time
+from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -25,6 +28,7 @@ import numpy as np
 from behaviors.base import Status
 from brain.learning.errors import LearningError
 from brain.learning.pose_graph import compose
+from brain.config import BrainConfig
 from brain.session import RobotSession
 from memory.dataset import read_dataset
 
@@ -297,3 +301,192 @@ def write_results_json(results: list[RunResult], path: Path, extra: dict | None 
         row["success"] = r.success
         rows.append(row)
     path.write_text(json.dumps({"runs": rows, **(extra or {})}, indent=2))
+
+
+def _no_progress(label: str, total: int):
+    return nullcontext(lambda n_steps, item_line=None: None)
+
+
+@dataclass(frozen=True)
+class ExperimentConsole:
+    """Where an experiment tells what it does: ``show`` the results (tables, the
+    scoreboard), ``note`` how it goes (one line each), ``progress(label, total)`` a
+    context manager whose value is advance(n_steps, item_line=None)."""
+
+    show: Callable[[str], None] = print
+    note: Callable[[str], None] = lambda message: print(message, file=sys.stderr)
+    progress: Callable = _no_progress
+
+
+def missing_pose_map(model: Path, methods: list[str]) -> bool:
+    """A processed model folder without the pose map that ``methods`` need."""
+    from brain.learning.model_store import has_pose_model
+
+    return bool({"pose-map", "oracle"} & set(methods)) and not has_pose_model(model)
+
+
+def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, methods: list[str],
+                   test_world: str | None, clusters: str, method: str, pca: int, seed: int,
+                   dataset: Path | None = None, goal_tolerance: float = 0.0,
+                   pose_options: dict | None = None, model: Path | None = None,
+                   console: ExperimentConsole = ExperimentConsole()) -> dict:
+    """Train (unless ``dataset`` or ``model`` is given: reuse it), process (unless
+    ``model`` is given), navigate every scenario ``runs`` times per planner in
+    ``methods``; show the tables and the scoreboard on ``console``."""
+    from brain.learning.states import estimate_cluster_count
+    from brain.map_report import describe_pose_map, map_truth, world_to_map
+    from brain.processing import ProcessOptions, ProcessSummary, build_model
+    from brain.learning.model_store import save_model, save_pose_model
+    from brain.processing import build_pose_model
+    from memory.dataset import read_datasets
+
+    pose_options = dict(pose_options or {})
+    out.mkdir(parents=True, exist_ok=True)
+    if model is not None:
+        return _navigate(config, out, steps, runs, methods, test_world, clusters, method, seed, goal_tolerance,
+                         pose_options, Path(model), {}, _load_built(Path(model), methods, console),
+                         {"model": str(model)}, console)
+    model_folder = out / "model"
+    timings = {}
+
+    began = time.perf_counter()
+    if dataset is None:
+        dataset = out / "dataset"
+        with RobotSession(config) as session:
+            with console.progress("training (random wander)", steps) as advance:
+                train(session, steps, dataset, advance)
+            timings["train_s"] = time.perf_counter() - began
+            console.note(f"trained: {steps} actions in {session.clock.now():.0f} s of robot time "
+                         f"({timings['train_s']:.0f} s real)")
+
+    began = time.perf_counter()
+    datasets = read_datasets([dataset], on_bad="skip", report=console.note)
+    n_clusters = None if clusters == "auto" else int(clusters)
+    pictures = sum(len(d.records) for d in datasets)
+    estimate = estimate_cluster_count(config.processing.arena_m2 * 1e6, config.training.step_mm)
+    if n_clusters is None and estimate > pictures // 8:
+        n_clusters = max(2, pictures // 8)
+        console.note(f"{pictures} pictures are too few for {estimate} states (area / step^2 x 4): "
+                     f"using {n_clusters}; train longer for the thesis's estimate")
+    options = ProcessOptions(method=method, clusters=n_clusters,
+                             pca=pca or None, seed=seed, area_m2=config.processing.arena_m2,
+                             step_mm=config.training.step_mm, on_bad="skip", cache_dir=out / "features-cache")
+
+    model = build_model(datasets, options, progress=console.progress, report=console.note)
+    save_model(model_folder, model)
+    timings["process_s"] = time.perf_counter() - began
+    summary = ProcessSummary.of(model)
+    console.note(f"processed: {summary.pictures} pictures -> {summary.states} states "
+                 f"({summary.empty_states} empty), {summary.transitions} transitions "
+                 f"in {timings['process_s']:.0f} s")
+    map_report = {}
+    w2m = None
+    if {"pose-map", "oracle"} & set(methods):
+        began = time.perf_counter()
+        pose_model = build_pose_model(datasets, options, progress=console.progress, report=console.note)
+        save_pose_model(model_folder, pose_model)
+        timings["pose_map_s"] = time.perf_counter() - began
+        truth = map_truth(pose_model)
+        map_report = describe_pose_map(pose_model, truth)
+        console.note(f"pose map: {map_report['line']} in {timings['pose_map_s']:.1f} s")
+        w2m = world_to_map(pose_model, truth)
+
+    return _navigate(config, out, steps, runs, methods, test_world, clusters, method, seed, goal_tolerance,
+                     pose_options, model_folder, timings, (model, map_report, w2m), {"dataset": str(dataset)}, console)
+
+
+def _load_built(folder: Path, methods: list[str], console: ExperimentConsole):
+    """(model, pose-map report, world-to-map transform) of a processed model folder
+    (one with a pose map if ``methods`` need it: see ``missing_pose_map``)."""
+    from brain.learning.model_store import load_model, load_pose_model
+    from brain.map_report import describe_pose_map, map_truth, world_to_map
+
+    model = load_model(folder)
+    if not {"pose-map", "oracle"} & set(methods):
+        return model, {}, None
+    pose_model = load_pose_model(folder)
+    truth = map_truth(pose_model)
+    report = describe_pose_map(pose_model, truth)
+    console.note(f"pose map: {report['line']}")
+    return model, report, world_to_map(pose_model, truth)
+
+
+def _navigate(config: BrainConfig, out: Path, steps: int, runs: int, methods: list[str], test_world: str | None,
+              clusters: str, method: str, seed: int, goal_tolerance: float, pose_options: dict,
+              model_folder: Path, timings: dict, built, source: dict, console: ExperimentConsole) -> dict:
+    """Navigate every scenario start ``runs`` times per method with the model in
+    ``model_folder``; show the per-start tables and the scoreboard; write trails
+    and results.json."""
+    from brain.learning.pose_graph import inverse
+    from brain.navigators import open_navigator
+    from brain.scoreboard import scoreboard, scoreboard_table, shortest_action_path
+    from brain.worlds import with_world
+
+    model, map_report, w2m = built
+    navigation_config = with_world(config, test_world)
+    results = []
+    wall_s: dict[str, float] = {}
+    shortest: dict[tuple[str, str], int | None] = {}
+    began = time.perf_counter()
+    with RobotSession(navigation_config) as session:
+        world = session.arena.world
+        plan = [(sc, st, g, m, r) for sc, st, g in scenario_runs(world) for m in methods for r in range(runs)]
+        for _scenario, start, goal in scenario_runs(world):
+            path = shortest_action_path(world, world.places[start].pose, world.places[goal].pose,
+                                        config.training.step_mm, config.training.turn_deg, body=session.arena.body)
+            shortest[(start, goal)] = None if path is None else len(path)
+
+        with console.progress("navigating", len(plan)) as advance:
+            for index, (scenario, start, goal, nav_method, run) in enumerate(plan):
+                def factory(planner=nav_method, run_seed=seed * 1000 + index):
+                    rng = np.random.default_rng(run_seed)
+                    if planner in ("pose-map", "oracle"):
+                        pose_config = config.with_overrides(navigation={"navigator": "pose-map"})
+                        navigator = open_navigator(pose_config, model_folder, "value-iteration", rng, **pose_options)
+                        if planner == "oracle":
+                            return OracleNavigator(navigator, session.arena.body, w2m)
+                        return navigator
+                    cluster_config = config.with_overrides(navigation={"navigator": "clusters"})
+                    return open_navigator(cluster_config, model_folder, planner, rng)
+
+                tracked = inverse(w2m) if (w2m is not None and nav_method == "pose-map") else None
+                run_began = time.perf_counter()
+                results.append(navigate_once(session, factory, scenario, start, goal, nav_method, run,
+                                             goal_tolerance, tracked))
+                wall_s[nav_method] = wall_s.get(nav_method, 0.0) + time.perf_counter() - run_began
+                advance(1, f"{scenario} {start} {nav_method} run {run + 1}")
+    timings["navigate_s"] = time.perf_counter() - began
+
+    table = results_table(results)
+    rows = scoreboard(results, shortest, wall_s)
+    board = scoreboard_table(rows)
+    trails = write_trails(results, world, out / "trails")
+    summary = {
+        "training_actions": steps,
+        "states": int(model.n_states),
+        "clusters_setting": clusters,
+        "method": method,
+        "test_world": test_world or config.sim.world,
+        **source,
+        "seed": seed,
+        "epsilon": config.navigation.epsilon,
+        "action_selection": config.navigation.action_selection,
+        "repeat_unchanged": config.navigation.repeat_unchanged,
+        "goal_tolerance": goal_tolerance,
+        "timings_s": timings,
+        "totals": method_totals(results),
+        "scoreboard": [dict(vars(row), label=METHOD_LABELS.get(row.method, row.method)) for row in rows],
+        "shortest_actions": {f"{start} -> {goal}": n for (start, goal), n in shortest.items()},
+        "pose_map": {k: v for k, v in map_report.items() if k != "line"},
+    }
+    write_results_json(results, out / "results.json", summary)
+    console.show(table)
+    console.show("")
+    console.show(f"Scoreboard: every method on the same {len(shortest)} starts, {runs} run(s) each, seed {seed}")
+    console.show(board)
+    for name, total in summary["totals"].items():
+        if total.get("localized_rate") is not None:
+            console.show(f"{METHOD_LABELS.get(name, name)}: belief within 500 mm and 45 deg of the truth at "
+                         f"{100 * total['localized_rate']:.0f}% of pictures")
+    console.show(f"trails: {len(trails)} pictures in {out / 'trails'}; results: {out / 'results.json'}")
+    return summary
