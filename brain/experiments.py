@@ -320,7 +320,7 @@ class ExperimentConsole:
 
 def missing_pose_map(model: Path, methods: list[str]) -> bool:
     """A processed model folder without the pose map that ``methods`` need."""
-    from brain.learning.model_store import has_pose_model
+    from brain.model_store import has_pose_model
 
     return bool({"pose-map", "oracle"} & set(methods)) and not has_pose_model(model)
 
@@ -336,7 +336,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     from brain.learning.states import estimate_cluster_count
     from brain.map_report import describe_pose_map, map_truth, world_to_map
     from brain.processing import ProcessOptions, ProcessSummary, build_model
-    from brain.learning.model_store import save_model, save_pose_model
+    from brain.model_store import save_model, save_pose_model
     from brain.processing import build_pose_model
     from memory.dataset import read_datasets
 
@@ -398,7 +398,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
 def _load_built(folder: Path, methods: list[str], console: ExperimentConsole):
     """(model, pose-map report, world-to-map transform) of a processed model folder
     (one with a pose map if ``methods`` need it: see ``missing_pose_map``)."""
-    from brain.learning.model_store import load_model, load_pose_model
+    from brain.model_store import load_model, load_pose_model
     from brain.map_report import describe_pose_map, map_truth, world_to_map
 
     model = load_model(folder)

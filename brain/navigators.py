@@ -31,7 +31,7 @@ def open_navigator(config: BrainConfig, model_folder: str | os.PathLike | None =
     folder = model_folder or nav.model
     planner = planner or nav.planner
     if nav.navigator == "pose-map":
-        from brain.learning.model_store import has_pose_model, load_pose_model
+        from brain.model_store import has_pose_model, load_pose_model
         from brain.learning.pose_navigator import PLANNERS, PoseNavigator
 
         if planner not in PLANNERS:
@@ -44,9 +44,10 @@ def open_navigator(config: BrainConfig, model_folder: str | os.PathLike | None =
                                 f"(or set navigation.navigator: clusters)")
         return PoseNavigator(load_pose_model(folder), epsilon=nav.epsilon, planner=planner, rng=rng, **pose_options)
     from brain.learning.navigator import Navigator
+    from brain.model_store import load_model
 
     options = {**config.navigator_options(), "planner": planner}
-    return Navigator.load(folder, rng=rng, **options)
+    return Navigator(load_model(folder), rng=rng, **options)
 
 
 def model_folder_of(config: BrainConfig, model_folder: str | os.PathLike | None = None) -> Path:
@@ -82,7 +83,7 @@ def training_picture_size(model_folder: str | os.PathLike) -> tuple[int, int] | 
     """(width, height) [px] of the model's training pictures: recorded by
     ``brain process``, or, for older models, read from the first picture of the
     first dataset it names; None when neither is there."""
-    from brain.learning.model_store import MODEL_FILE, POSE_MODEL_FILE
+    from brain.model_store import MODEL_FILE, POSE_MODEL_FILE
 
     folder = Path(model_folder)
     for name in (POSE_MODEL_FILE, MODEL_FILE):

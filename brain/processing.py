@@ -33,7 +33,7 @@ import numpy as np
 
 from brain.extraction import FeatureExtractor, content_key
 from brain.learning.errors import LearningError
-from brain.learning.model_store import Model
+from brain.learning.model import Model
 from brain.learning.phog import PhogSettings
 from brain.learning.place_recognition import AppearanceSettings, phog_part, same_spot_distance, thumbnail_part
 from brain.learning.pose_map import (MapInput, MapSettings, action_motions, build_pose_map, dead_reckoning,

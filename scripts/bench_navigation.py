@@ -78,7 +78,7 @@ def build(n: int) -> dict:
 
 
 def per_picture(n: int, steps: int = 200) -> dict:
-    from brain.learning.model_store import Model
+    from brain.model_store import Model
     from brain.learning.navigator import Navigator
     from brain.learning.phog import PhogSettings
     from brain.learning.pose_navigator import PoseNavigator

@@ -9,7 +9,7 @@ import pytest
 from behaviors.base import Status
 from brain.config import BrainConfig
 from brain.experiments import pose_error, train
-from brain.learning.model_store import load_pose_model, save_pose_model
+from brain.model_store import load_pose_model, save_pose_model
 from brain.learning.pose_navigator import PoseNavigator
 from brain.processing import ProcessOptions, build_pose_model
 from brain.session import RobotSession

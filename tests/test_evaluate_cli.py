@@ -79,7 +79,7 @@ def test_a_model_source_needs_labels(tmp_path):
 
 def test_a_saved_model_is_scored_with_its_own_states(dataset, tmp_path):
     from brain.extraction import FeatureExtractor
-    from brain.learning.model_store import Model, save_model
+    from brain.model_store import Model, save_model
     from brain.learning.phog import PhogSettings
     from brain.learning.states import cluster_states
     from brain.learning.transitions import TransitionCounts

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from brain.learning.errors import LearningError, ModelMismatchError
-from brain.learning.model_store import (MODEL_FILE, QUANTIZER_FILE, TRANSITIONS_FILE, Model,
+from brain.model_store import (MODEL_FILE, QUANTIZER_FILE, TRANSITIONS_FILE, Model,
                                         load_model, save_model)
 from brain.learning.phog import PhogSettings
 from brain.learning.states import cluster_states

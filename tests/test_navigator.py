@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from brain.learning.errors import LearningError
-from brain.learning.model_store import Model, save_model
+from brain.model_store import Model, load_model, save_model
 from brain.learning.navigator import Navigator, StateBelief
 from brain.learning.phog import PhogSettings, phog_descriptor
 from brain.learning.states import StateQuantizer
@@ -198,8 +198,8 @@ def test_pictures_from_another_camera_and_a_saved_model(tmp_path):
 
     counts = explore(world, quantizer, observe, 400, rng)
     save_model(tmp_path, Model(settings=settings, quantizer=quantizer, counts=counts))
-    navigator = Navigator.load(tmp_path, expected_settings=settings, epsilon=0.0,
-                               rng=np.random.default_rng(9))
+    navigator = Navigator(load_model(tmp_path, expected_settings=settings), epsilon=0.0,
+                          rng=np.random.default_rng(9))
     navigator.set_goal_picture(picture_of(8, rng))
     assert navigator.goal_states == [8]
     cell = 0

@@ -11,7 +11,7 @@ from click.testing import CliRunner
 from brain.commands.process import process
 from brain.extraction import FeatureExtractor
 from brain.learning.errors import LearningError
-from brain.learning.model_store import load_model
+from brain.model_store import load_model
 from brain.learning.navigator import Navigator
 from brain.learning.phog import PhogSettings
 from brain.learning.states import count_lattice_poses
@@ -86,14 +86,14 @@ def test_process_writes_a_model_the_navigator_loads(two_days, tmp_path):
     assert np.array_equal(model.counts.stacked_counts().toarray(), hand_counted(model, two_days))
     assert [d["rows"] for d in model.provenance["datasets"]] == [30, 19]
     assert model.clustering["method"] == "kmeans"
-    navigator = Navigator.load(model_folder, epsilon=0.0, rng=np.random.default_rng(0))
+    navigator = Navigator(load_model(model_folder), epsilon=0.0, rng=np.random.default_rng(0))
     navigator.set_goal_picture(place_picture(3, np.random.default_rng(9)))
     navigator.observe(place_picture(0, np.random.default_rng(10)))
     assert navigator.next_action().name in MOVES
 
 
 def test_a_restart_inside_a_dataset_is_a_boundary_no_transition_crosses(tmp_path):
-    from brain.learning.model_store import load_pose_model
+    from brain.model_store import load_pose_model
 
     day1, day2 = tmp_path / "day1", tmp_path / "day2"
     record_walk(day1, 12, seed=1)
@@ -177,7 +177,7 @@ def test_a_corrupt_picture_stops_or_is_skipped(two_days, tmp_path):
 
 def test_process_builds_a_pose_map_and_map_show_draws_it(tmp_path):
     from brain.commands.mapview import map_group
-    from brain.learning.model_store import load_pose_model
+    from brain.model_store import load_pose_model
 
     record_walk(tmp_path / "day1", 60, seed=1)
     result = CliRunner().invoke(process, [str(tmp_path / "day1"), "-o", str(tmp_path / "model"),
@@ -194,7 +194,7 @@ def test_process_builds_a_pose_map_and_map_show_draws_it(tmp_path):
 
 
 def test_process_without_the_pose_map_writes_none(tmp_path):
-    from brain.learning.model_store import has_pose_model
+    from brain.model_store import has_pose_model
 
     record_walk(tmp_path / "day1", 30, seed=2)
     result = CliRunner().invoke(process, [str(tmp_path / "day1"), "-o", str(tmp_path / "model"),
@@ -227,7 +227,7 @@ def test_a_pose_map_whose_feature_settings_were_changed_names_its_folder_and_the
     import json
 
     from brain.learning.errors import ModelMismatchError
-    from brain.learning.model_store import POSE_MODEL_FILE, load_pose_model
+    from brain.model_store import POSE_MODEL_FILE, load_pose_model
 
     record_walk(tmp_path / "day1", 30, seed=3)
     CliRunner().invoke(process, [str(tmp_path / "day1"), "-o", str(tmp_path / "model"), "--clusters", "4"],
@@ -269,7 +269,7 @@ def test_a_larger_goal_picture_of_the_same_shape_is_scaled_down_with_a_notice(sm
     import json
 
     from brain.errors import GoalPictureError
-    from brain.learning.model_store import MODEL_FILE, POSE_MODEL_FILE
+    from brain.model_store import MODEL_FILE, POSE_MODEL_FILE
     from brain.navigators import load_goal_picture
 
     picture = place_picture(2, np.random.default_rng(4))

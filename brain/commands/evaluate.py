@@ -155,7 +155,7 @@ def _extract(paths, settings, cache_dir, workers, on_bad, report) -> tuple[np.nd
 
 def _load_model(folder: Path) -> tuple[StateQuantizer, PhogSettings]:
     try:
-        from brain.learning.model_store import load_model
+        from brain.model_store import load_model
     except ImportError:
         raise LearningError(
             f"{folder}: not a dataset (no {LOG_FILE}) and model folders cannot be read by this build; "

@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from brain.learning.errors import LearningError
-from brain.learning.model_store import load_pose_model
+from brain.model_store import load_pose_model
 from brain.map_report import describe_pose_map, map_truth, world_to_map
 from brain.learning.pose_graph import compose
 

@@ -5,7 +5,7 @@
 reads the datasets (merged, transitions never crossing from one into another),
 describes every picture (parallel, cached with --cache), clusters the descriptors
 into states, counts the transitions and writes MODEL (see
-``brain.learning.model_store``). Bad rows or pictures stop it with one line naming
+``brain.model_store``). Bad rows or pictures stop it with one line naming
 the file and row, or, with --on-bad skip, are reported and left out.
 """
 
@@ -21,7 +21,7 @@ import click
 
 from brain.extraction import default_cache_dir
 from brain.map_report import describe_pose_map
-from brain.learning.model_store import save_model, save_pose_model
+from brain.model_store import save_model, save_pose_model
 from brain.learning.states import METHODS
 from brain.processing import ProcessOptions, ProcessSummary, build_model, build_pose_model, explored_lattice_poses
 from memory.clock import RealClock

@@ -3,7 +3,7 @@
 ``Navigator`` is what the navigate behaviour -- or any other program with a camera
 and a set of named actions -- talks to (thesis 4.3.2, "Testing Behavior")::
 
-    navigator = Navigator.load("model")           # or Navigator(model)
+    navigator = Navigator(model)                  # see brain.model_store.load_model
     navigator.set_goal_picture(goal_image)        # or set_goal_states([...])
     while True:
         navigator.observe(camera_image)           # where am I?
@@ -31,7 +31,6 @@ sweeping brings the plan up to date in a few backups instead of a full replan.
 
 from __future__ import annotations
 
-import os
 import sys
 from dataclasses import dataclass
 
@@ -39,8 +38,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from brain.learning.errors import LearningError
-from brain.learning.model_store import Model, load_model
-from brain.learning.phog import PhogSettings, phog_descriptor
+from brain.learning.model import Model
+from brain.learning.phog import phog_descriptor
 from brain.learning.policy import choose_action
 from brain.learning.policy_iteration import policy_iteration
 from brain.learning.prioritized_sweeping import PrioritizedSweeper
@@ -182,12 +181,6 @@ class Navigator:
         self._reported: int | None = None  # action index since the last observation
         self._state_before_action: int | None = None
         self.last_outcome: str | None = None
-
-    @classmethod
-    def load(cls, model_folder: str | os.PathLike,
-             expected_settings: PhogSettings | None = None, **options) -> "Navigator":
-        """A navigator on the model saved in ``model_folder`` (see model_store)."""
-        return cls(load_model(model_folder, expected_settings), **options)
 
     # ------------------------------------------------------------------ goal
     def set_goal_picture(self, image: np.ndarray, tolerance: float = 0.0) -> list[int]:
