@@ -64,15 +64,44 @@ def ray_distances(origins: np.ndarray, angles_rad: np.ndarray, segments: np.ndar
     against every segment at once (an R x S problem)."""
     o = np.asarray(origins, dtype=float).reshape(-1, 2)
     a = np.asarray(angles_rad, dtype=float).reshape(-1)
-    seg = as_segments(segments)
-    result = np.full(len(a), float(max_range_mm))
-    if len(seg) == 0 or len(a) == 0:
-        return result
-    t, u, parallel = _line_parameters(o, np.cos(a)[:, None], np.sin(a)[:, None], seg)
-    hit = ~parallel & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
-    t = np.where(hit, t, np.inf)
-    nearest = t.min(axis=1)
-    return np.minimum(result, nearest)
+    return RaySegments(segments).distances(o[:, 0:1], o[:, 1:2], np.cos(a)[:, None], np.sin(a)[:, None], max_range_mm)
+
+
+class RaySegments:
+    """Segments made ready once for many ray casts (the walls a sonar hears on every
+    cycle): their starts and edge vectors as (1, S) rows, so a cast is a handful of
+    (R, S) array operations and nothing is converted or sliced per cast."""
+
+    def __init__(self, segments: np.ndarray) -> None:
+        seg = as_segments(segments)
+        self.count = len(seg)
+        self._x0, self._y0 = seg[:, 0][None, :], seg[:, 1][None, :]
+        self._ex, self._ey = (seg[:, 2] - seg[:, 0])[None, :], (seg[:, 3] - seg[:, 1])[None, :]
+
+    def distances(self, ox: np.ndarray, oy: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+                  max_range_mm: float) -> np.ndarray:
+        """(R,) distances [mm] along rays from (ox, oy) in unit directions (dx, dy),
+        all (R, 1) columns, to the nearest segment hit, at most ``max_range_mm``.
+        The same arithmetic as ``_line_parameters``, step for step, so the same
+        rays give the same bits."""
+        if self.count == 0 or len(ox) == 0:
+            return np.full(len(ox), float(max_range_mm))
+        wx, wy = self._x0 - ox, self._y0 - oy
+        denom = dx * self._ey
+        denom -= dy * self._ex
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = wx * self._ey
+            t -= wy * self._ex
+            t /= denom
+            u = wx * dy
+            u -= wy * dx
+            u /= denom
+        hit = np.abs(denom) >= _EPS
+        hit &= t >= 0.0
+        hit &= u >= 0.0
+        hit &= u <= 1.0
+        nearest = np.where(hit, t, np.inf).min(axis=1)
+        return np.minimum(float(max_range_mm), nearest)
 
 
 def segment_distances(point: Sequence[float] | np.ndarray, segments: np.ndarray) -> np.ndarray:

@@ -29,6 +29,7 @@ from sim.geometry import (
     convex_polygons_overlap,
     points_in_convex_polygon,
     polygon_overlaps_segments,
+    RaySegments,
     ray_distances,
     rectangle_footprint,
     transform_points,
@@ -168,6 +169,7 @@ class SimBody:
         static = [f for f in static if f.key.split(":")[0] not in people_keys]
         self._static_blocking = faces_below(static, footprint.height_mm)
         self._static_echoing = faces_at_height(static, sonar.height_mm)
+        self._static_echo_rays = RaySegments(self._static_echoing)
         self._obstacle_polygons = [np.asarray(o.polygon, dtype=float) for o in world.obstacles if o.height_mm > 0]
         # Broad phase: only geometry within reach of the body gets the exact tests.
         self._free_circle: tuple[np.ndarray, float] | None = None
@@ -179,6 +181,7 @@ class SimBody:
         self._people_echo = any(p.height_mm >= sonar.height_mm for p in world.people)
         self._ray_offsets = sonar.ray_offsets_rad()
         self._echo_cache: dict[tuple, tuple] = {}  # sonar poses -> (true pose, noise-free ranges)
+        self._beams: dict[tuple, tuple] = {}  # sonar poses -> (x_mm, y_mm, heading_deg) columns
         self._centre_ahead_mm = (footprint.front_mm - footprint.rear_mm) / 2.0
         self.truth_log: list[tuple[float, float, float, float]] | None = [] if record_truth else None
         if self.collides(self._pose):
@@ -216,22 +219,30 @@ class SimBody:
     # -- BodyWorld -----------------------------------------------------------------
     def advance(self, wheel_distance_mm: float, wheel_rotation_rad: float) -> bool:
         """One physics step of commanded motion (robot frame) applied to the true pose
-        with this motion's slip; False and no change if the footprint would collide."""
+        with this motion's slip; False and no change if the footprint would collide.
+
+        Called every 10 ms of simulated driving, so it is written for speed: one
+        lock section to read, one to write, the time read only when a person could
+        be in the way."""
+        moving = bool(wheel_distance_mm or wheel_rotation_rad)
         with self._lock:
             self._begin_motion(wheel_distance_mm, wheel_rotation_rad)
             distance = wheel_distance_mm * self._distance_factor
             rotation = wheel_rotation_rad * self._rotation_factor + self._heading_drift_rad_per_mm * abs(wheel_distance_mm)
-            x, y, theta_deg = self._pose
+            before = self._pose
+            x, y, theta_deg = before
             mid = math.radians(theta_deg) + rotation / 2.0
-            candidate = _normalised((x + distance * math.cos(mid), y + distance * math.sin(mid),
-                                     theta_deg + math.degrees(rotation)))
-        t_s = self.time_s
-        if (wheel_distance_mm or wheel_rotation_rad) and self._collides_moving(self._pose, candidate, t_s):
+            candidate = (float(x + distance * math.cos(mid)), float(y + distance * math.sin(mid)),
+                         (float(theta_deg + math.degrees(rotation)) + 180.0) % 360.0 - 180.0)
+        if moving and (self._people_block or not self._inside_free_circle(candidate)) \
+                and self._collides_moving(before, candidate, self.time_s):
             return False
+        truth = self.truth_log
+        t_s = self.time_s if moving and truth is not None else 0.0
         with self._lock:
             self._pose = candidate
-        if wheel_distance_mm or wheel_rotation_rad:
-            self._log()
+            if moving and truth is not None:
+                truth.append((t_s, *candidate))
         return True
 
     def sonar_ranges_mm(self, sonar_poses: Sequence[tuple[float, float, float]]) -> list[float]:
@@ -239,31 +250,44 @@ class SimBody:
         (x_mm, y_mm, heading_deg) as in ARIA's parameter files)."""
         if not sonar_poses:
             return []
-        pose, t_s = self.true_pose, self.time_s
+        pose = self.true_pose
         key = tuple(tuple(p) for p in sonar_poses)
         cached = self._echo_cache.get(key)
         if cached is not None and cached[0] == pose and not self._people_echo:
             nearest = cached[1]  # standing still: the same echoes, fresh noise
         else:
-            sonars = np.asarray(sonar_poses, dtype=float).reshape(-1, 3)
-            origins = transform_points(sonars[:, :2], pose)
-            headings = np.radians(pose[2] + sonars[:, 2])
-            offsets = self._ray_offsets
-            ray_origins = np.repeat(origins, len(offsets), axis=0)
-            ray_angles = (headings[:, None] + offsets[None, :]).reshape(-1)
-            segments = self._static_echoing
-            if self._people_echo:
-                segments = np.vstack([segments, self._people_segments(t_s, self.sonar.height_mm)])
-            hits = ray_distances(ray_origins, ray_angles, segments, self.sonar.max_range_mm)
-            nearest = hits.reshape(len(sonars), len(offsets)).min(axis=1)
+            nearest = self._echoes(key, pose)
             if len(self._echo_cache) > 16:
                 self._echo_cache.clear()
             self._echo_cache[key] = (pose, nearest)
+        sonar = self.sonar
         with self._lock:
-            noise = self._rng.normal(0.0, self.sonar.range_sigma_mm, len(nearest)) if self.sonar.range_sigma_mm else 0.0
-        heard = np.where(nearest >= self.sonar.max_range_mm, self.sonar.max_range_mm,
-                         np.clip(nearest + noise, 0.0, self.sonar.max_range_mm))
-        return [float(r) for r in heard]
+            noise = self._rng.normal(0.0, sonar.range_sigma_mm, len(nearest)) if sonar.range_sigma_mm else 0.0
+        heard = np.where(nearest >= sonar.max_range_mm, sonar.max_range_mm,
+                         np.clip(nearest + noise, 0.0, sonar.max_range_mm))
+        return heard.tolist()
+
+    def _echoes(self, key: tuple, pose: tuple[float, float, float]) -> np.ndarray:
+        """The noise-free nearest echo [mm] of each sonar in ``key`` from ``pose``:
+        ``rays_per_beam`` rays per beam, cast at once into the walls made ready in
+        ``__init__`` (and the people where they walk now)."""
+        beams = self._beams.get(key)
+        if beams is None:
+            sonars = np.asarray(key, dtype=float).reshape(-1, 3)
+            beams = self._beams[key] = (sonars[:, 0], sonars[:, 1], sonars[:, 2])
+        bx, by, bheading = beams
+        x, y, theta_deg = pose
+        c, s = np.cos(np.radians(theta_deg)), np.sin(np.radians(theta_deg))
+        offsets = self._ray_offsets
+        per_beam = len(offsets)
+        ox = np.repeat(x + c * bx - s * by, per_beam)[:, None]
+        oy = np.repeat(y + s * bx + c * by, per_beam)[:, None]
+        angles = (np.radians(theta_deg + bheading)[:, None] + offsets[None, :]).reshape(-1)
+        walls = self._static_echo_rays
+        if self._people_echo:
+            walls = RaySegments(np.vstack([self._static_echoing, self._people_segments(self.time_s, self.sonar.height_mm)]))
+        hits = walls.distances(ox, oy, np.cos(angles)[:, None], np.sin(angles)[:, None], self.sonar.max_range_mm)
+        return hits.reshape(len(bx), per_beam).min(axis=1)
 
     def sonar_rays(self, sonar_poses: Sequence[tuple[float, float, float]]) -> list[tuple[tuple[float, float], tuple[float, float]]]:
         """Noise-free (from, to) world points [mm] of each sonar's central ray up to
