@@ -1,5 +1,11 @@
-"""Appending to a dataset: the picture file first, then its log row, flushed and
-fsynced, so a killed process loses at most the record in flight.
+"""Appending to a dataset: the picture file first, then its log row, flushed to the
+operating system at once, so a killed process loses at most the record in flight.
+
+The log is fsynced (forced onto the disk) at most every ``SYNC_INTERVAL_S`` of wall
+time and at close: a real robot's actions take seconds, so every row is synced as it
+is written, while a simulated training, hundreds of rows a second, does not wait for
+the disk on each. A power cut can therefore lose the rows of the last half second
+before it, never more, and never a row half-written on disk that reads as whole.
 
 Opening a dataset that already has a log repairs what a kill can leave and makes
 the log ready for this session's rows:
@@ -18,7 +24,9 @@ from __future__ import annotations
 
 import csv
 import logging
+import math
 import os
+import time
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +40,8 @@ from memory.dataset_format import (LEGACY_LOG_COLUMNS, LOG_COLUMNS, LOG_FILE, PI
                                    DatasetError, Record, columns_of_header, fields_of, parse_row, split_lines)
 
 log = logging.getLogger("memory.dataset")
+
+SYNC_INTERVAL_S = 0.5  # [s] of wall time: the most a power cut can take from the log
 
 
 @dataclass(frozen=True)
@@ -83,9 +93,10 @@ class DatasetWriter:
         self._csv = csv.writer(self._log)
         self._pictures = ThreadPoolExecutor(1, thread_name_prefix="dataset-pictures") if write_behind else None
         self._writing: dict[int, Future] = {}  # seq -> its picture being written
+        self._synced_at = -math.inf  # [s] of time.monotonic
         if new_file:
             self._csv.writerow(LOG_COLUMNS)
-            self._sync()
+            self._sync(force=True)
 
     def __len__(self) -> int:
         """Rows in the log (a picture whose row was never written is no record)."""
@@ -134,9 +145,14 @@ class DatasetWriter:
     def record(self, image_bgr, timestamp_s, odom_pose, action, outcome) -> Record:
         return self.finish(self.begin(image_bgr, timestamp_s, odom_pose), action, outcome)
 
-    def _sync(self) -> None:
+    def _sync(self, force: bool = False) -> None:
+        """Hand the rows to the operating system (a kill cannot lose them now) and,
+        if ``SYNC_INTERVAL_S`` has passed since the last time or ``force``, to the disk."""
         self._log.flush()
-        os.fsync(self._log.fileno())
+        now = time.monotonic()
+        if force or now - self._synced_at >= SYNC_INTERVAL_S:
+            os.fsync(self._log.fileno())
+            self._synced_at = now
 
     def close(self) -> None:
         """Flush the log; pictures still being written are finished first (their
@@ -145,7 +161,7 @@ class DatasetWriter:
             self._pictures.shutdown(wait=True)
             self._writing.clear()
         if not self._log.closed:
-            self._sync()
+            self._sync(force=True)
             self._log.close()
 
     def __enter__(self) -> "DatasetWriter":

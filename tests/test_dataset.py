@@ -48,6 +48,26 @@ def test_picture_written_before_row_survives_a_crash(tmp_path):
     assert [r.seq for r in read_dataset(tmp_path).records] == [1, 3]
 
 
+def test_rows_reach_the_file_at_once_and_the_disk_at_most_every_half_second(tmp_path, monkeypatch):
+    """A kill loses no written row (each is flushed); the disk sync is batched by
+    wall time, and close syncs what is left."""
+    import memory.dataset_writer as writer_module
+
+    wall = [100.0]
+    synced = []
+    monkeypatch.setattr(writer_module.time, "monotonic", lambda: wall[0])
+    monkeypatch.setattr(writer_module.os, "fsync", lambda fd: synced.append(wall[0]))
+    writer = DatasetWriter(tmp_path)
+    assert synced == [100.0]  # the header
+    for i in range(5):
+        writer.record(picture(i), 1.0 + i, (0.0, 0.0, 0.0), "move", "done")
+        wall[0] += 0.25  # rows at 100.0, 100.25, ... 101.0
+    assert len(read_dataset(tmp_path).records) == 5  # every row readable before its sync
+    assert synced == [100.0, 100.5, 101.0]  # half a second after the last sync, not before
+    writer.close()
+    assert synced == [100.0, 100.5, 101.0, 101.25]
+
+
 def test_bad_rows_are_reported_with_file_and_row(tmp_path):
     write_three(tmp_path)
     with open(tmp_path / LOG_FILE, "a", newline="") as handle:
