@@ -32,37 +32,70 @@ import numpy as np
 TARGET_S_2500 = 30.0  # [s] wall time for 2500 actions
 
 
+class ThreadProfiles:
+    """cProfile on every thread (CPU time), not only the main one: in the simulated
+    training the fake Pioneer, the serial reader and the picture writer do most of
+    the work. Threads started while it is on are profiled from their first call."""
+
+    def __init__(self) -> None:
+        import cProfile
+        import threading
+
+        self._new = lambda: cProfile.Profile(time.thread_time)
+        self._threading = threading
+        self.by_thread: dict[str, object] = {}
+
+    def _start_in_thread(self, frame, event, arg) -> None:
+        profile = self._new()
+        self.by_thread[self._threading.current_thread().name] = profile
+        profile.enable()
+
+    def __enter__(self) -> "ThreadProfiles":
+        self._threading.setprofile(self._start_in_thread)
+        self.by_thread["main"] = main = self._new()
+        main.enable()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._threading.setprofile(None)
+        self.by_thread["main"].disable()
+
+    def report(self, rows: int) -> str:
+        """CPU seconds per thread, then the top ``rows`` functions of all threads
+        together by their own time."""
+        import io
+        import pstats
+
+        text = io.StringIO()
+        combined = None
+        for name, profile in self.by_thread.items():
+            stats = pstats.Stats(profile, stream=text)
+            text.write(f"thread {name}: {stats.total_tt:.2f} s CPU\n")
+            combined = stats if combined is None else combined.add(profile)
+        combined.sort_stats("tottime").print_stats(rows)
+        return text.getvalue()
+
+
 def train_once(steps: int, seed: int, folder: Path, profile_rows: int = 0) -> dict:
+    from contextlib import nullcontext
+
     from brain.config import BrainConfig
     from brain.experiments import train
     from brain.session import RobotSession
 
     config = BrainConfig().with_overrides(robot={"port": "fakepioneer://bench-train"}, sim={"seed": seed},
                                           training={"seed": seed})
-    profiler = None
-    if profile_rows:
-        import cProfile
-
-        profiler = cProfile.Profile(time.thread_time)
+    profiles = ThreadProfiles() if profile_rows else None
     wall0, cpu0 = time.perf_counter(), time.process_time()
-    if profiler is not None:
-        profiler.enable()
-    with RobotSession(config) as session:
+    with profiles or nullcontext(), RobotSession(config) as session:
         recorded = train(session, steps, folder)
         robot_s = session.clock.now()
-    if profiler is not None:
-        profiler.disable()
     wall_s, cpu_s = time.perf_counter() - wall0, time.process_time() - cpu0
     result = {"actions": recorded, "wall_s": wall_s, "cpu_s": cpu_s, "robot_s": robot_s,
               "actions_per_s": recorded / wall_s, "robot_time_ratio": robot_s / wall_s,
               "pictures": sum(1 for _ in (folder / "pictures").iterdir())}
-    if profiler is not None:
-        import io
-        import pstats
-
-        text = io.StringIO()
-        pstats.Stats(profiler, stream=text).sort_stats("tottime").print_stats(profile_rows)
-        result["profile_main_thread"] = text.getvalue()
+    if profiles is not None:
+        result["profile"] = profiles.report(profile_rows)
     return result
 
 
@@ -97,7 +130,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--profile", type=int, default=0, metavar="ROWS",
-                        help="also profile the training's main thread (CPU time) and print this many rows")
+                        help="also profile every thread of the training (CPU time) and print this many rows")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as scratch:
         folder = Path(scratch) / "dataset"
@@ -117,7 +150,7 @@ def main() -> None:
           f"training / floor with PNG = {figures['ratio_to_floor']:.1f}x; "
           f"target {target_s:.0f} s: {'met' if figures['meets_target'] else 'not met'}")
     if args.profile:
-        print(training["profile_main_thread"])
+        print(training["profile"])
     if args.json:
         args.json.write_text(json.dumps(figures, indent=2))
 

@@ -263,9 +263,10 @@ class SimBody:
         sonar = self.sonar
         with self._lock:
             noise = self._rng.normal(0.0, sonar.range_sigma_mm, len(nearest)) if sonar.range_sigma_mm else 0.0
-        heard = np.where(nearest >= sonar.max_range_mm, sonar.max_range_mm,
-                         np.clip(nearest + noise, 0.0, sonar.max_range_mm))
-        return heard.tolist()
+        top = sonar.max_range_mm
+        noises = noise.tolist() if sonar.range_sigma_mm else [0.0] * len(nearest)
+        # a few beams: plain floats beat numpy's per-call cost here (same values as np.clip)
+        return [top if n >= top else min(max(n + e, 0.0), top) for n, e in zip(nearest.tolist(), noises)]
 
     def _echoes(self, key: tuple, pose: tuple[float, float, float]) -> np.ndarray:
         """The noise-free nearest echo [mm] of each sonar in ``key`` from ``pose``:
