@@ -222,8 +222,7 @@ class SimBody:
         with this motion's slip; False and no change if the footprint would collide.
 
         Called every 10 ms of simulated driving, so it is written for speed: one
-        lock section to read, one to write, the time read only when a person could
-        be in the way."""
+        lock section to read, one to write, the time read only when it is used."""
         moving = bool(wheel_distance_mm or wheel_rotation_rad)
         with self._lock:
             self._begin_motion(wheel_distance_mm, wheel_rotation_rad)
@@ -234,8 +233,7 @@ class SimBody:
             mid = math.radians(theta_deg) + rotation / 2.0
             candidate = (float(x + distance * math.cos(mid)), float(y + distance * math.sin(mid)),
                          (float(theta_deg + math.degrees(rotation)) + 180.0) % 360.0 - 180.0)
-        if moving and (self._people_block or not self._inside_free_circle(candidate)) \
-                and self._collides_moving(before, candidate, self.time_s):
+        if moving and self._collides_moving(before, candidate):
             return False
         truth = self.truth_log
         t_s = self.time_s if moving and truth is not None else 0.0
@@ -337,7 +335,7 @@ class SimBody:
             return True
         return any(points_in_convex_polygon(centre[None, :], self._obstacle_polygons[i])[0] for i in obstacles)
 
-    def _collides_moving(self, before: Sequence[float], after: Sequence[float], t_s: float) -> bool:
+    def _collides_moving(self, before: Sequence[float], after: Sequence[float]) -> bool:
         if not self._people_block and self._inside_free_circle(after):
             return False  # the common physics step: nothing static near, nobody about
         polygon = self.footprint.polygon(after)
@@ -348,7 +346,7 @@ class SimBody:
         here = self.footprint.polygon(before)
         return any(
             convex_polygons_overlap(polygon, p) and not convex_polygons_overlap(here, p)
-            for p in self._people_polygons(t_s)
+            for p in self._people_polygons(self.time_s)
         )
 
     def _inside_free_circle(self, pose: Sequence[float]) -> bool:
