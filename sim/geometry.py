@@ -64,22 +64,53 @@ def ray_distances(origins: np.ndarray, angles_rad: np.ndarray, segments: np.ndar
     against every segment at once (an R x S problem)."""
     o = np.asarray(origins, dtype=float).reshape(-1, 2)
     a = np.asarray(angles_rad, dtype=float).reshape(-1)
-    return RaySegments(segments).distances(o[:, 0:1], o[:, 1:2], np.cos(a)[:, None], np.sin(a)[:, None], max_range_mm)
+    return PreparedSegments(segments).ray_distances(o[:, 0:1], o[:, 1:2], np.cos(a)[:, None], np.sin(a)[:, None],
+                                                    max_range_mm)
 
 
-class RaySegments:
-    """Segments made ready once for many ray casts (the walls a sonar hears on every
-    cycle): their starts and edge vectors as (1, S) rows, so a cast is a handful of
-    (R, S) array operations and nothing is converted or sliced per cast."""
+class PreparedSegments:
+    """Segments made ready once for many tests (the walls a sonar hears on every
+    cycle, the walls near the body on every physics step): their starts and edge
+    vectors as (1, S) rows, so a test is a handful of array operations and nothing
+    is converted or sliced per test. Each test does the arithmetic of its plain
+    counterpart step for step, so the same inputs give the same bits."""
 
     def __init__(self, segments: np.ndarray) -> None:
         seg = as_segments(segments)
         self.count = len(seg)
+        self._starts = seg[:, :2]
         self._x0, self._y0 = seg[:, 0][None, :], seg[:, 1][None, :]
         self._ex, self._ey = (seg[:, 2] - seg[:, 0])[None, :], (seg[:, 3] - seg[:, 1])[None, :]
 
-    def distances(self, ox: np.ndarray, oy: np.ndarray, dx: np.ndarray, dy: np.ndarray,
-                  max_range_mm: float) -> np.ndarray:
+    def touch_convex(self, polygon: np.ndarray) -> bool:
+        """``polygon_overlaps_segments(polygon, segments)``: an edge of the convex
+        ``polygon`` (N, 2) crosses a segment, or a segment starts inside it."""
+        if self.count == 0:
+            return False
+        p = np.asarray(polygon, dtype=float).reshape(-1, 2)
+        q = np.roll(p, -1, axis=0)
+        dx, dy = (q[:, 0] - p[:, 0])[:, None], (q[:, 1] - p[:, 1])[:, None]
+        wx, wy = self._x0 - p[:, 0:1], self._y0 - p[:, 1:2]
+        denom = dx * self._ey
+        denom -= dy * self._ex
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = wx * self._ey
+            t -= wy * self._ex
+            t /= denom
+            u = wx * dy
+            u -= wy * dx
+            u /= denom
+        crossing = np.abs(denom) >= _EPS
+        crossing &= t >= 0.0
+        crossing &= t <= 1.0
+        crossing &= u >= 0.0
+        crossing &= u <= 1.0
+        if crossing.any():
+            return True
+        return bool(inside_convex(self._starts, p, q).any())
+
+    def ray_distances(self, ox: np.ndarray, oy: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+                      max_range_mm: float) -> np.ndarray:
         """(R,) distances [mm] along rays from (ox, oy) in unit directions (dx, dy),
         all (R, 1) columns, to the nearest segment hit, at most ``max_range_mm``.
         The same arithmetic as ``_line_parameters``, step for step, so the same
@@ -127,11 +158,16 @@ def segments_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def points_in_convex_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """(N,) booleans: which points lie inside (or on) a convex polygon of either
     orientation."""
-    p = np.asarray(points, dtype=float).reshape(-1, 2)
-    edges = polygon_edges(polygon)
+    corners = np.asarray(polygon, dtype=float).reshape(-1, 2)
+    return inside_convex(np.asarray(points, dtype=float).reshape(-1, 2), corners, np.roll(corners, -1, axis=0))
+
+
+def inside_convex(points: np.ndarray, corners: np.ndarray, next_corners: np.ndarray) -> np.ndarray:
+    """``points_in_convex_polygon`` with the polygon's edges given as their start
+    and end corners (N, 2) each."""
     side = _cross(
-        (edges[:, 2] - edges[:, 0])[None, :], (edges[:, 3] - edges[:, 1])[None, :],
-        p[:, 0:1] - edges[:, 0][None, :], p[:, 1:2] - edges[:, 1][None, :],
+        (next_corners[:, 0] - corners[:, 0])[None, :], (next_corners[:, 1] - corners[:, 1])[None, :],
+        points[:, 0:1] - corners[:, 0][None, :], points[:, 1:2] - corners[:, 1][None, :],
     )
     return np.all(side >= -_EPS, axis=1) | np.all(side <= _EPS, axis=1)
 

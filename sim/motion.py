@@ -26,10 +26,9 @@ from sim.errors import SimError
 from sim.geometry import (
     segment_distances,
     as_segments,
+    PreparedSegments,
     convex_polygons_overlap,
-    points_in_convex_polygon,
-    polygon_overlaps_segments,
-    RaySegments,
+    inside_convex,
     ray_distances,
     rectangle_footprint,
     transform_points,
@@ -169,11 +168,12 @@ class SimBody:
         static = [f for f in static if f.key.split(":")[0] not in people_keys]
         self._static_blocking = faces_below(static, footprint.height_mm)
         self._static_echoing = faces_at_height(static, sonar.height_mm)
-        self._static_echo_rays = RaySegments(self._static_echoing)
+        self._static_echo_rays = PreparedSegments(self._static_echoing)
         self._obstacle_polygons = [np.asarray(o.polygon, dtype=float) for o in world.obstacles if o.height_mm > 0]
+        self._obstacle_edges = [(p, np.roll(p, -1, axis=0)) for p in self._obstacle_polygons]  # (corners, next corners)
         # Broad phase: only geometry within reach of the body gets the exact tests.
         self._free_circle: tuple[np.ndarray, float] | None = None
-        self._near_static: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # (centre, walls, obstacle indices)
+        self._near_static: tuple[np.ndarray, PreparedSegments, np.ndarray] | None = None  # (centre, walls, obstacle indices)
         self._obstacle_centres = np.array([p.mean(axis=0) for p in self._obstacle_polygons]).reshape(-1, 2)
         self._obstacle_radii = np.array([np.linalg.norm(p - p.mean(axis=0), axis=1).max()
                                          for p in self._obstacle_polygons])
@@ -284,8 +284,9 @@ class SimBody:
         angles = (np.radians(theta_deg + bheading)[:, None] + offsets[None, :]).reshape(-1)
         walls = self._static_echo_rays
         if self._people_echo:
-            walls = RaySegments(np.vstack([self._static_echoing, self._people_segments(self.time_s, self.sonar.height_mm)]))
-        hits = walls.distances(ox, oy, np.cos(angles)[:, None], np.sin(angles)[:, None], self.sonar.max_range_mm)
+            walls = PreparedSegments(np.vstack([self._static_echoing,
+                                                self._people_segments(self.time_s, self.sonar.height_mm)]))
+        hits = walls.ray_distances(ox, oy, np.cos(angles)[:, None], np.sin(angles)[:, None], self.sonar.max_range_mm)
         return hits.reshape(len(bx), per_beam).min(axis=1)
 
     def sonar_rays(self, sonar_poses: Sequence[tuple[float, float, float]]) -> list[tuple[tuple[float, float], tuple[float, float]]]:
@@ -327,13 +328,14 @@ class SimBody:
                 return False
             # What lies within reach of any centre up to NEAR_SLACK_MM from here: the
             # next steps test only that (nothing farther can touch the body).
-            near = (centre, self._static_blocking[wall_gaps <= reach + NEAR_SLACK_MM],
+            near = (centre, PreparedSegments(self._static_blocking[wall_gaps <= reach + NEAR_SLACK_MM]),
                     np.flatnonzero(obstacle_gaps <= reach + NEAR_SLACK_MM))
             self._near_static = near
         _centre, walls, obstacles = near
-        if len(walls) and polygon_overlaps_segments(polygon, walls):
+        if walls.touch_convex(polygon):
             return True
-        return any(points_in_convex_polygon(centre[None, :], self._obstacle_polygons[i])[0] for i in obstacles)
+        point = centre[None, :]
+        return any(inside_convex(point, *self._obstacle_edges[i])[0] for i in obstacles)
 
     def _collides_moving(self, before: Sequence[float], after: Sequence[float]) -> bool:
         if not self._people_block and self._inside_free_circle(after):
