@@ -217,7 +217,7 @@ def targets(case: dict) -> list[tuple[str, float, float, bool]]:
 
 
 def print_targets(cases: list[dict]) -> None:
-    print(f"\n== targets (neural gas with its defaults; (b), (c) over the fit seeds' means)")
+    print("\n== targets (neural gas with its defaults; (b), (c) over the fit seeds' means)")
     print(f"{'case':22s} {'target':40s} {'measured':>9s} {'limit':>6s}  result")
     for case in cases:
         for name, value, limit, met in case["targets"]:
