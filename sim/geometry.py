@@ -82,15 +82,13 @@ class PreparedSegments:
         self._x0, self._y0 = seg[:, 0][None, :], seg[:, 1][None, :]
         self._ex, self._ey = (seg[:, 2] - seg[:, 0])[None, :], (seg[:, 3] - seg[:, 1])[None, :]
 
-    def touch_convex(self, polygon: np.ndarray) -> bool:
-        """``polygon_overlaps_segments(polygon, segments)``: an edge of the convex
-        ``polygon`` (N, 2) crosses a segment, or a segment starts inside it."""
-        if self.count == 0:
-            return False
-        p = np.asarray(polygon, dtype=float).reshape(-1, 2)
-        q = np.roll(p, -1, axis=0)
-        dx, dy = (q[:, 0] - p[:, 0])[:, None], (q[:, 1] - p[:, 1])[:, None]
-        wx, wy = self._x0 - p[:, 0:1], self._y0 - p[:, 1:2]
+    def _crossings(self, ox: np.ndarray, oy: np.ndarray, dx: np.ndarray, dy: np.ndarray):
+        """Lines from (ox, oy) along (dx, dy), all (R, 1) columns, against every
+        segment: (R, S) the line parameter t of each crossing and whether the line
+        meets the segment itself (0 <= u <= 1) at t >= 0, not parallel to it. The
+        arithmetic of ``_line_parameters``, step for step, so the same inputs give
+        the same bits."""
+        wx, wy = self._x0 - ox, self._y0 - oy
         denom = dx * self._ey
         denom -= dy * self._ex
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -100,11 +98,22 @@ class PreparedSegments:
             u = wx * dy
             u -= wy * dx
             u /= denom
-        crossing = np.abs(denom) >= _EPS
-        crossing &= t >= 0.0
+        meets = np.abs(denom) >= _EPS
+        meets &= t >= 0.0
+        meets &= u >= 0.0
+        meets &= u <= 1.0
+        return t, meets
+
+    def touch_convex(self, polygon: np.ndarray) -> bool:
+        """``polygon_overlaps_segments(polygon, segments)``: an edge of the convex
+        ``polygon`` (N, 2) crosses a segment, or a segment starts inside it."""
+        if self.count == 0:
+            return False
+        p = np.asarray(polygon, dtype=float).reshape(-1, 2)
+        q = np.roll(p, -1, axis=0)
+        dx, dy = (q[:, 0] - p[:, 0])[:, None], (q[:, 1] - p[:, 1])[:, None]
+        t, crossing = self._crossings(p[:, 0:1], p[:, 1:2], dx, dy)
         crossing &= t <= 1.0
-        crossing &= u >= 0.0
-        crossing &= u <= 1.0
         if crossing.any():
             return True
         return bool(inside_convex(self._starts, p, q).any())
@@ -117,20 +126,7 @@ class PreparedSegments:
         rays give the same bits."""
         if self.count == 0 or len(ox) == 0:
             return np.full(len(ox), float(max_range_mm))
-        wx, wy = self._x0 - ox, self._y0 - oy
-        denom = dx * self._ey
-        denom -= dy * self._ex
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = wx * self._ey
-            t -= wy * self._ex
-            t /= denom
-            u = wx * dy
-            u -= wy * dx
-            u /= denom
-        hit = np.abs(denom) >= _EPS
-        hit &= t >= 0.0
-        hit &= u >= 0.0
-        hit &= u <= 1.0
+        t, hit = self._crossings(ox, oy, dx, dy)
         nearest = np.where(hit, t, np.inf).min(axis=1)
         return np.minimum(float(max_range_mm), nearest)
 
