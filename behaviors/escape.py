@@ -102,16 +102,21 @@ def clear_actions(steps: Mapping[str, tuple[float, float]], ranges_mm: Mapping[i
 
 
 class WedgeWatch:
-    """Consecutive blocked outcomes, the longest such run, and the escapes made."""
+    """Consecutive blocked outcomes, the longest such run, all blocked outcomes,
+    the escapes begun (``escapes``: wedges met) and those that got out (the wedge
+    ended with an outcome not blocked)."""
 
     def __init__(self, escape_after: int) -> None:
         self.escape_after = escape_after  # 0: never escape (the thesis's wander)
         self.blocked_run = 0
         self.longest_blocked_run = 0
         self.escapes = 0
+        self.escaped = 0
+        self.blocked_outcomes = 0
 
     def saw(self, outcome: str) -> None:
         if outcome in BLOCKED_OUTCOMES:
+            self.blocked_outcomes += 1
             self.blocked_run += 1
             self.longest_blocked_run = max(self.longest_blocked_run, self.blocked_run)
         else:
@@ -122,4 +127,5 @@ class WedgeWatch:
         return self.escape_after > 0 and self.blocked_run >= self.escape_after
 
     def summary(self) -> dict:
-        return {"escapes": self.escapes, "longest_blocked_run": self.longest_blocked_run}
+        return {"escapes": self.escapes, "escaped": self.escaped, "blocked_outcomes": self.blocked_outcomes,
+                "longest_blocked_run": self.longest_blocked_run}

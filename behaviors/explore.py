@@ -147,6 +147,7 @@ class Explore(Behaviour):
             self._wedge_tries[action] = self._wedge_tries.get(action, 0) + 1
         else:
             self._wedge_tries.clear()
+            self.wedge.escaped += self._escaping
             self._escaping = False
         if self.request is not None and result.request.request_id == self.request.request_id:
             if self.map is not None and self._start_pose is not None and result.outcome.blocked:

@@ -68,8 +68,9 @@ def training_summary(session, explore) -> dict:
 
 def summary_lines(summary: dict) -> list[str]:
     """The summary as the lines ``brain train`` prints."""
-    lines = [f"exploration: {summary['strategy']}; {summary.get('escapes', 0)} wedges escaped; "
-             f"longest run of blocked actions {summary.get('longest_blocked_run_logged', summary.get('longest_blocked_run'))}"]
+    lines = [f"exploration: {summary['strategy']}; {summary.get('escapes', 0)} wedges, "
+             f"{summary.get('escaped', 0)} escaped; {summary.get('blocked_outcomes', 0)} blocked outcomes, "
+             f"longest run {summary.get('longest_blocked_run_logged', summary.get('longest_blocked_run'))}"]
     covered = summary.get("coverage")
     if covered:
         reached = ", ".join(f"{share} after {n} actions" if n is not None else f"{share} not reached"

@@ -13,7 +13,9 @@ stalls the action; a forward move whose front sonar hears something nearer than
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
+from behaviors.base import Behaviour, Status
 from body.arcos.params import params_for
 from memory import names
 
@@ -91,11 +93,34 @@ class KinematicRobot:
         self._stopped = self._motion is not None  # ends at the next poll, with what was achieved
 
 
-def train_kinematic(world_name: str = "default", start: str = "scenario1-start-a", steps: int = 300, seed: int = 0,
-                    strategy: str = "random", escape_after: int = 2, **explore_options):
+class ScriptedActions(Behaviour):
+    """A test behaviour that asks for the named actions one after the other (as
+    the explorer would), to put the robot and the avoid behaviour into a state."""
+
+    def __init__(self, action_names: Sequence[str], actions) -> None:
+        super().__init__("explore")
+        self.actions = actions
+        self.left_to_do = list(action_names)
+
+    def update(self) -> Status:
+        if self.request is None:
+            if not self.left_to_do:
+                return Status.SUCCESS
+            self.request = self.actions.request(self.left_to_do.pop(0), self.name)
+        return Status.RUNNING
+
+    def on_result(self, result) -> None:
+        if self.request is not None and result.request.request_id == self.request.request_id:
+            self.request = None
+
+
+def train_kinematic(world_name: str = "default", start: str | Sequence[float] = "scenario1-start-a", steps: int = 300,
+                    seed: int = 0, strategy: str = "random", escape_after: int = 2, prelude: Sequence[str] = (),
+                    **explore_options):
     """A training run of ``steps`` explorer actions on the kinematic double: the
-    Brain with the avoid behaviour and ``Explore``; returns (explore, brain, the
-    true pose before every action)."""
+    Brain with the avoid behaviour and ``Explore``, after the ``prelude``'s
+    scripted actions (``ScriptedActions``); returns (explore, brain, the true
+    pose before every action)."""
     from behaviors.avoid import AvoidObstacles
     from behaviors.base import ActionSet
     from behaviors.escape import BodyShape
@@ -125,6 +150,9 @@ def train_kinematic(world_name: str = "default", start: str = "scenario1-start-a
             original(distance_mm, rotation_deg, timeout_s)
 
         robot.start_action = start_action
+        if prelude:
+            brain.set_mode("training", [ScriptedActions(prelude, ActionSet.thesis())])
+            brain.run(until=brain.mode_finished, max_cycles=len(prelude) * 800)
         explore = Explore(ActionSet.thesis(), steps, seed, 10.0, memory=memory, strategy=strategy,
                           escape_after=escape_after, shape=shape, **explore_options)
         brain.set_mode("training", [explore])

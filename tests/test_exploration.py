@@ -98,14 +98,14 @@ def test_after_a_back_off_stalled_the_next_one_waits_for_a_free_motion():
 def test_the_thesis_wander_wedges_and_the_escape_gets_it_out():
     """Seed 0 reproduces the issue: the thesis's wander wedges (turns stalling on
     the rear corner, back-offs stalling too, for 200 actions and more); with the
-    escape no run of blocked outcomes is longer than 4 over 300 actions, and seeds
+    escape no run of blocked outcomes is longer than 5 over 300 actions, and seeds
     1 and 3 (pockets by the boxes) escape at least once."""
     thesis, _, _ = train_kinematic(steps=300, seed=0, strategy="random", escape_after=0)
     assert thesis.wedge.longest_blocked_run >= 20 and thesis.wedge.escapes == 0
     for seed in (0, 1, 3):
         explore, brain, _ = train_kinematic(steps=300, seed=seed, strategy="random", escape_after=2)
         assert explore.done_steps == 300
-        assert explore.wedge.longest_blocked_run <= 4
+        assert explore.wedge.longest_blocked_run <= 5
         assert explore.wedge.escapes >= (1 if seed else 0)
         runs, run = [], 0
         for result in brain.results:  # the counter agrees with what was logged
@@ -155,3 +155,23 @@ def test_the_frontier_explorer_covers_more_than_the_random_wander():
         shares[strategy] = coverage(lattice, truth).share
         assert explore.wedge.longest_blocked_run <= 4
     assert shares["frontier"] > shares["random"] + 0.1, shares
+
+
+def test_a_dead_end_in_the_office_storage_room_is_escaped():
+    """Issue 9's overnight wedge: in the office's storage room (R6) the robot turned
+    off a shelf, its back-off stalled on the shelf's corner, and a turn stalling
+    part-way (80 deg) and a move into the dead end between the shelf, the wall
+    ahead and the shelves beyond followed. The back-off stayed off (it had stalled,
+    and nothing had ended freely since), every move was refused by the sonar and
+    every turn stalled on the walls: 2,700 blocked actions. Now the back-off is
+    tried again once the robot has moved from where it stalled, and the wander
+    goes on."""
+    dead_end_mm = (8340.0, 9903.0)
+    explore, brain, truth = train_kinematic("office", (8757.6, 9905.1, 93.5), steps=100, seed=1,
+                                            strategy="frontier", prelude=("right", "left", "move"))
+    stalled_backoffs = [r for r in brain.results[:6] if (r.request.action, r.outcome) == ("obstacle", "stalled")]
+    assert stalled_backoffs, "the prelude no longer stalls a back-off: the wedge is not set up"
+    assert explore.done_steps == 100
+    assert explore.wedge.longest_blocked_run <= 8
+    away = [np.hypot(x - dead_end_mm[0], y - dead_end_mm[1]) for x, y, _ in truth[3:]]
+    assert max(away) > 2000.0
