@@ -56,7 +56,7 @@ class AvoidObstacles(Behaviour):
         self.shape = shape
         self.shortened = 0  # back-offs shortened or left out for what is behind
         self._stalled_at: list[tuple[float, float, float]] = []  # odometry where back-offs stalled, since a free motion
-        self._skipped_here = 0  # back-offs left out since
+        self._skipped_here = 0  # back-offs left out in a row since the last one ran
         self._handled_result_id = 0
         self.state = "watching"
 

@@ -95,6 +95,31 @@ def test_after_a_back_off_stalled_the_next_one_waits_for_a_free_motion():
     assert avoid.request.distance_mm == -300.0
 
 
+def test_after_a_back_off_stalled_the_next_one_reverses_only_the_way_the_robot_came():
+    """Facing as it did when a back-off stalled, the robot backs no further than it
+    came since (less a margin); turned a right angle from it, the whole back-off."""
+    memory = Memory(VirtualClock())
+    memory.put(names.ROBOT_SONAR, {n: 5000.0 for n in range(8)})
+    avoid = AvoidObstacles(memory, 250.0, 300.0, 10.0, front_sonars=DX.forward_sonars, shape=SHAPE)
+
+    def result_of(request, outcome, pose):
+        memory.put(names.ROBOT_POSE, pose)
+        result = ActionResult(request, outcome, 0.0, 0.0, 0.0, 1.0)
+        memory.put(names.BODY_RESULT, result)
+        avoid.on_result(result)
+        avoid.update()
+
+    result_of(MotionRequest("move", 500.0, source="explore"), "obstacle", (1000.0, 0.0, 0.0))
+    result_of(avoid.request, "stalled", (900.0, 0.0, 0.0))  # something behind, 100 mm back
+    result_of(MotionRequest("move", 500.0, source="explore"), "obstacle", (1120.0, 0.0, 10.0))
+    assert avoid.request.distance_mm == -150.0  # 220 mm came, less 50: 2 quarters of 300
+    result_of(avoid.request, "done", (970.0, 0.0, 10.0))
+    result_of(MotionRequest("left", 0.0, 90.0, source="explore"), "stalled", (970.0, 0.0, 50.0))
+    assert avoid.request is None  # 20 mm from the stall, still facing that wall: left out
+    result_of(MotionRequest("left", 0.0, 90.0, source="explore"), "stalled", (970.0, 0.0, 95.0))
+    assert avoid.request.distance_mm == -300.0  # turned away from it: what is behind is not known
+
+
 def test_the_thesis_wander_wedges_and_the_escape_gets_it_out():
     """Seed 0 reproduces the issue: the thesis's wander wedges (turns stalling on
     the rear corner, back-offs stalling too, for 200 actions and more); with the
