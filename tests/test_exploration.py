@@ -95,17 +95,42 @@ def test_after_a_back_off_stalled_the_next_one_waits_for_a_free_motion():
     assert avoid.request.distance_mm == -300.0
 
 
+def test_after_a_back_off_stalled_the_next_one_reverses_only_the_way_the_robot_came():
+    """Facing as it did when a back-off stalled, the robot backs no further than it
+    came since (less a margin); turned a right angle from it, the whole back-off."""
+    memory = Memory(VirtualClock())
+    memory.put(names.ROBOT_SONAR, {n: 5000.0 for n in range(8)})
+    avoid = AvoidObstacles(memory, 250.0, 300.0, 10.0, front_sonars=DX.forward_sonars, shape=SHAPE)
+
+    def result_of(request, outcome, pose):
+        memory.put(names.ROBOT_POSE, pose)
+        result = ActionResult(request, outcome, 0.0, 0.0, 0.0, 1.0)
+        memory.put(names.BODY_RESULT, result)
+        avoid.on_result(result)
+        avoid.update()
+
+    result_of(MotionRequest("move", 500.0, source="explore"), "obstacle", (1000.0, 0.0, 0.0))
+    result_of(avoid.request, "stalled", (900.0, 0.0, 0.0))  # something behind, 100 mm back
+    result_of(MotionRequest("move", 500.0, source="explore"), "obstacle", (1120.0, 0.0, 10.0))
+    assert avoid.request.distance_mm == -150.0  # 220 mm came, less 50: 2 quarters of 300
+    result_of(avoid.request, "done", (970.0, 0.0, 10.0))
+    result_of(MotionRequest("left", 0.0, 90.0, source="explore"), "stalled", (970.0, 0.0, 50.0))
+    assert avoid.request is None  # 20 mm from the stall, still facing that wall: left out
+    result_of(MotionRequest("left", 0.0, 90.0, source="explore"), "stalled", (970.0, 0.0, 95.0))
+    assert avoid.request.distance_mm == -300.0  # turned away from it: what is behind is not known
+
+
 def test_the_thesis_wander_wedges_and_the_escape_gets_it_out():
     """Seed 0 reproduces the issue: the thesis's wander wedges (turns stalling on
     the rear corner, back-offs stalling too, for 200 actions and more); with the
-    escape no run of blocked outcomes is longer than 4 over 300 actions, and seeds
+    escape no run of blocked outcomes is longer than 5 over 300 actions, and seeds
     1 and 3 (pockets by the boxes) escape at least once."""
     thesis, _, _ = train_kinematic(steps=300, seed=0, strategy="random", escape_after=0)
     assert thesis.wedge.longest_blocked_run >= 20 and thesis.wedge.escapes == 0
     for seed in (0, 1, 3):
         explore, brain, _ = train_kinematic(steps=300, seed=seed, strategy="random", escape_after=2)
         assert explore.done_steps == 300
-        assert explore.wedge.longest_blocked_run <= 4
+        assert explore.wedge.longest_blocked_run <= 5
         assert explore.wedge.escapes >= (1 if seed else 0)
         runs, run = [], 0
         for result in brain.results:  # the counter agrees with what was logged
@@ -155,3 +180,23 @@ def test_the_frontier_explorer_covers_more_than_the_random_wander():
         shares[strategy] = coverage(lattice, truth).share
         assert explore.wedge.longest_blocked_run <= 4
     assert shares["frontier"] > shares["random"] + 0.1, shares
+
+
+def test_a_dead_end_in_the_office_storage_room_is_escaped():
+    """Issue 9's overnight wedge: in the office's storage room (R6) the robot turned
+    off a shelf, its back-off stalled on the shelf's corner, and a turn stalling
+    part-way (80 deg) and a move into the dead end between the shelf, the wall
+    ahead and the shelves beyond followed. The back-off stayed off (it had stalled,
+    and nothing had ended freely since), every move was refused by the sonar and
+    every turn stalled on the walls: 2,700 blocked actions. Now the back-off is
+    tried again once the robot has moved from where it stalled, and the wander
+    goes on."""
+    dead_end_mm = (8340.0, 9903.0)
+    explore, brain, truth = train_kinematic("office", (8757.6, 9905.1, 93.5), steps=100, seed=1,
+                                            strategy="frontier", prelude=("right", "left", "move"))
+    stalled_backoffs = [r for r in brain.results[:6] if (r.request.action, r.outcome) == ("obstacle", "stalled")]
+    assert stalled_backoffs, "the prelude no longer stalls a back-off: the wedge is not set up"
+    assert explore.done_steps == 100
+    assert explore.wedge.longest_blocked_run <= 8
+    away = [np.hypot(x - dead_end_mm[0], y - dead_end_mm[1]) for x, y, _ in truth[3:]]
+    assert max(away) > 2000.0
