@@ -21,7 +21,8 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Sequence
 
-from brain.experiments import AT_GOAL_DEG, AT_GOAL_MM, METHOD_LABELS, RunResult, pose_error, wilson_interval
+from brain.experiment_results import METHOD_LABELS, wilson_interval
+from brain.navigation_run import AT_GOAL_DEG, AT_GOAL_MM, RunResult, pose_error
 
 SWEEP_MM = 50.0  # [mm] a move is checked for collisions every this far
 SWEEP_DEG = 15.0  # [deg] a turn is checked every this many degrees

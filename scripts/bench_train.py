@@ -80,7 +80,7 @@ def train_once(steps: int, seed: int, folder: Path, profile_rows: int = 0) -> di
     from contextlib import nullcontext
 
     from brain.config import BrainConfig
-    from brain.experiments import train
+    from brain.training import train
     from brain.session import RobotSession
 
     config = BrainConfig().with_overrides(robot={"port": "fakepioneer://bench-train"}, sim={"seed": seed},

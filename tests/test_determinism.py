@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from brain.config import BrainConfig
-from brain.experiments import train
+from brain.training import train
 from brain.session import RobotSession
 from memory.clock import VirtualClock
 

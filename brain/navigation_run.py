@@ -1,0 +1,156 @@
+"""One navigation run of an experiment: the robot put at a start, shown the goal's
+picture, navigating until it stops (``navigate_once``), and the experimenter's
+wrappers around the navigator: ``OracleNavigator`` (fed the true pose) and
+``TrackedNavigator`` (checks each belief against the truth).
+
+Success is judged twice: the brain's own "goal reached" and whether the robot
+really stands at the goal (ground truth from the simulator, within
+``AT_GOAL_MM`` and ``AT_GOAL_DEG``). The truth is read here, never by the brain.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from behaviors.base import Status
+from brain.learning.errors import LearningError
+from brain.learning.pose_graph import compose
+from brain.session import RobotSession
+
+AT_GOAL_MM = 500.0  # [mm] ground-truth tolerance: one step
+AT_GOAL_DEG = 45.0  # [deg]
+
+
+@dataclass
+class RunResult:
+    scenario: str
+    start: str
+    goal: str
+    method: str
+    run: int
+    reached: bool  # the brain stopped, believing it is at the goal
+    truly_at_goal: bool  # ground truth at the moment it stopped (or gave up)
+    actions: int
+    time_s: float  # [s] simulated
+    reason: str
+    final_error_mm: float
+    trail: list = field(default_factory=list)  # true (x_mm, y_mm, theta_deg) along the run
+    localized: list = field(default_factory=list)  # per picture: the belief within 500 mm and 45 deg of the truth
+    goal_error: tuple | None = None  # (mm, deg) of the goal pose the navigator took from the goal picture
+
+    @property
+    def success(self) -> bool:
+        return self.reached and self.truly_at_goal
+
+
+def pose_error(pose, goal) -> tuple[float, float]:
+    distance = math.hypot(pose[0] - goal[0], pose[1] - goal[1])
+    heading = abs((pose[2] - goal[2] + 180.0) % 360.0 - 180.0)
+    return distance, heading
+
+
+def navigate_once(session: RobotSession, navigator_factory, scenario: str, start: str, goal: str,
+                  method: str, run: int, goal_tolerance: float = 0.0, map_to_world=None) -> RunResult:
+    """One run: the robot is put at ``start``, shown a picture taken at ``goal``, and
+    navigates with a fresh navigator from ``navigator_factory()``. With
+    ``map_to_world`` (a pose navigator's map frame in the world), every belief is
+    checked against the truth."""
+    arena = session.arena
+    places = arena.world.places
+    goal_pose = (places[goal].x_mm, places[goal].y_mm, places[goal].theta_deg)
+    start_pose = (places[start].x_mm, places[start].y_mm, places[start].theta_deg)
+    # The experimenter shows the robot its goal: a picture taken there, now.
+    arena.place_robot(goal_pose)
+    goal_picture = session.take_picture()
+    arena.place_robot(start_pose)
+    session.take_picture()  # the next picture the brain sees is from the start
+    navigator = navigator_factory()
+    try:
+        if isinstance(navigator, OracleNavigator):
+            navigator.set_goal_world_pose(goal_pose)
+        else:
+            navigator.set_goal_picture(goal_picture, goal_tolerance)
+    except LearningError as exc:  # the model cannot aim there: a failed run, not a failed benchmark
+        error_mm, _ = pose_error(start_pose, goal_pose)
+        return RunResult(scenario, start, goal, method, run, False, False, 0, 0.0, f"no plan: {exc}", error_mm)
+    truth = arena.body.truth_log
+    first = len(truth) if truth is not None else 0
+    tracked = TrackedNavigator(navigator, arena.body, map_to_world) if map_to_world is not None else navigator
+    goal_error = None
+    if map_to_world is not None and getattr(navigator, "goal_pose", None) is not None:
+        x, y, theta = compose(np.asarray(map_to_world, dtype=np.float64), navigator.goal_pose)
+        goal_error = tuple(round(v, 1) for v in pose_error((x, y, math.degrees(theta)), goal_pose))
+    behaviour = session.start_navigation(tracked)
+    session.run_mode()
+    trail = [tuple(p[1:]) for p in truth[first:]] if truth is not None else []
+    error_mm, error_deg = pose_error(arena.body.true_pose, goal_pose)
+    return RunResult(scenario, start, goal, method, run, behaviour.status is Status.SUCCESS,
+                     error_mm <= AT_GOAL_MM and error_deg <= AT_GOAL_DEG, behaviour.actions_taken,
+                     behaviour.elapsed_s, behaviour.reason, error_mm, trail,
+                     list(getattr(tracked, "localized", [])), goal_error)
+
+
+def scenario_runs(world) -> list[tuple[str, str, str]]:
+    """(scenario, start, goal) for every start of every scenario in the world."""
+    return [(s.name, start, s.goal) for s in world.scenarios for start in s.starts]
+
+
+class _PassThrough:
+    """Hands the goal test, the action choice and the reports to the navigator
+    inside; a subclass changes what ``observe`` does."""
+
+    def __init__(self, navigator, body) -> None:
+        self.navigator = navigator
+        self.body = body
+
+    @property
+    def at_goal(self) -> bool:
+        return self.navigator.at_goal
+
+    def next_action(self):
+        return self.navigator.next_action()
+
+    def report(self, action: str, outcome: str) -> None:
+        self.navigator.report(action, outcome)
+
+
+class OracleNavigator(_PassThrough):
+    """The experimenter's ceiling: a ``PoseNavigator`` fed the simulator's true pose
+    (carried into the map frame) instead of localizing from pictures, and aimed at
+    the goal's true pose. What it fails, the training data and the plan fail; what
+    only the pose-map row fails, perception does."""
+
+    def __init__(self, navigator, body, world_to_map) -> None:
+        super().__init__(navigator, body)
+        self.world_to_map = np.asarray(world_to_map, dtype=np.float64)
+
+    def _in_map(self, pose) -> np.ndarray:
+        x, y, theta_deg = pose
+        return compose(self.world_to_map, np.array([x, y, math.radians(theta_deg)]))
+
+    def set_goal_world_pose(self, pose) -> None:
+        self.navigator.set_goal_pose(self._in_map(pose))
+
+    def observe(self, image, odom_pose=None):
+        return self.navigator.observe_true_pose(self._in_map(self.body.true_pose))
+
+
+class TrackedNavigator(_PassThrough):
+    """The experimenter's notebook: passes everything to the navigator and, after
+    each picture, writes down whether the belief (carried into the world frame)
+    lies within 500 mm and 45 deg of where the robot truly is."""
+
+    def __init__(self, navigator, body, map_to_world) -> None:
+        super().__init__(navigator, body)
+        self.map_to_world = np.asarray(map_to_world, dtype=np.float64)
+        self.localized: list[bool] = []
+
+    def observe(self, image, odom_pose=None):
+        estimate = self.navigator.observe(image, odom_pose)
+        x, y, theta = compose(self.map_to_world, np.asarray(estimate.pose, dtype=np.float64))
+        error_mm, error_deg = pose_error((x, y, math.degrees(theta)), self.body.true_pose)
+        self.localized.append(bool(error_mm <= AT_GOAL_MM and error_deg <= AT_GOAL_DEG))
+        return estimate
