@@ -31,6 +31,8 @@ The goal comes as a picture; one picture may stand for several places (a wall
 seen from close by looks alike all along it), so the navigator keeps a short
 list of goal places and moves on to the next when it stands at one and sees
 something other than the goal picture.
+
+Finding a picture's matches among the training pictures is ``picture_matcher``'s.
 """
 
 from __future__ import annotations
@@ -41,7 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from brain.learning.errors import LearningError
-from brain.learning.place_recognition import compass, nearest, phog_part, thumbnail_part
+from brain.learning.picture_matcher import PictureMatcher, weighted_appearances
+from brain.learning.place_recognition import compass
 from brain.learning.policy import choose_action
 from brain.learning.pose_belief import ParticleFilter, near, weighted_modes
 from brain.learning.pose_graph import compose, relative, wrap
@@ -113,7 +116,6 @@ class PoseNavigator:
         self.planner = planner
         self.rng = rng if rng is not None else np.random.default_rng()
         self.filter = ParticleFilter(int(particles), self.rng)
-        self.matches = int(matches)
         self.place_sigma = np.array([place_sigma_mm, math.radians(place_sigma_deg)])
         self.motion_fraction = float(motion_fraction)
         self.motion_floor = np.array([motion_floor_mm, math.radians(motion_floor_deg)])
@@ -124,23 +126,16 @@ class PoseNavigator:
         self.arrive_confidence = float(arrive_confidence)
         self.goal_match = goal_match
         self.goal_hypotheses = int(goal_hypotheses)
-        self.goal_sharpness = float(goal_sharpness)
-        self._goal_weighted: np.ndarray | None = None
         self._hypotheses: list[np.ndarray] = []
         self._hypothesis = 0
         self._misses = 0
         self.qmdp = bool(qmdp)
         self._goal_appearance: np.ndarray | None = None  # weighted, as searched
         self._goal_raw: np.ndarray | None = None  # as described, for the compass
-        self._last_weighted: np.ndarray | None = None
-        self._last_raw: np.ndarray | None = None
         self.learn = learn
-        self.use_compass = bool(use_compass) and model.appearance.strip_length > 0  # old models have no strip
-        self.compass_sigma = float(compass_sigma)
         self.goal_compass = float(goal_compass)
         self.learn_confidence = float(learn_confidence)
-        self._weighted = _weighted(model.appearances, model)
-        self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
+        self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness)
         self._selectable = np.array([a not in model.enforced_actions for a in model.actions])
         cell_mm, headings = lattice_for(model.motions)
         self.planner_model = LatticePlanner(FreeSpace(model.poses, [model.paths()], cell_mm), model.motions,
@@ -169,15 +164,15 @@ class PoseNavigator:
         matches give up to ``goal_hypotheses`` places, the most likely first;
         when the robot believes it stands at one but its picture does not match
         the goal picture, it drops that place and aims at the next."""
-        poses, weights, best = self._matches(appearance, count=2 * self.matches)
+        poses, weights, best = self.pictures.find(appearance, count=2 * self.pictures.matches)
         if best > 4.0:
             raise LearningError(f"the goal picture matches no training picture well (best distance {best:.2f}); "
                                 f"take it where the robot was trained")
-        sharp_poses, sharp_weights, _ = self._matches(appearance, count=2 * self.matches, sharpen=True)
+        sharp_poses, sharp_weights, _ = self.pictures.find(appearance, count=2 * self.pictures.matches, sharpen=True)
         found = [weighted_modes(sharp_poses, sharp_weights, self.place_sigma, self.goal_hypotheses)]
-        if self.use_compass:
-            found.insert(0, weighted_modes(*self._compass_matches(appearance, 2 * self.matches), self.place_sigma,
-                                           self.goal_hypotheses))
+        if self.pictures.use_compass:
+            found.insert(0, weighted_modes(*self.pictures.compass_matches(appearance, 2 * self.pictures.matches),
+                                           self.place_sigma, self.goal_hypotheses))
         found.append(weighted_modes(poses, weights, self.place_sigma, self.goal_hypotheses))
         first = found[0][0]
         others = []
@@ -191,7 +186,7 @@ class PoseNavigator:
         self._hypothesis = 0
         self._misses = 0
         goals = self._aim(self._hypotheses[0])
-        self._goal_appearance = _weighted(np.asarray(appearance, dtype=np.float32)[None], self.model)[0]
+        self._goal_appearance = weighted_appearances(np.asarray(appearance, dtype=np.float32)[None], self.model)[0]
         self._goal_raw = np.asarray(appearance, dtype=np.float32)
         return goals
 
@@ -226,11 +221,11 @@ class PoseNavigator:
     def _picture_matches_goal(self) -> bool:
         """The last picture is close to the goal picture, as searched, or as the
         compass slides it (a view a few degrees off)."""
-        if float(np.linalg.norm(self._last_weighted - self._goal_appearance)) <= self.goal_match:
+        if float(np.linalg.norm(self.pictures.last_weighted - self._goal_appearance)) <= self.goal_match:
             return True
-        if not (self.use_compass and self.goal_compass):
+        if not (self.pictures.use_compass and self.goal_compass):
             return False
-        return float(compass(self._last_raw, self._goal_raw[None], self.model.appearance)[0][0]) <= self.goal_compass
+        return float(compass(self.pictures.last_raw, self._goal_raw[None], self.model.appearance)[0][0]) <= self.goal_compass
 
     @property
     def goal_states(self) -> list[int]:
@@ -249,7 +244,7 @@ class PoseNavigator:
     def observe_features(self, appearance: np.ndarray, odom_pose=None) -> PoseEstimate:
         """One step of the filter on a picture's appearance and, if given, the
         odometry pose (x_mm, y_mm, theta_deg) at the picture."""
-        poses, weights, best = self._matches(appearance)
+        poses, weights, best = self.pictures.find(appearance)
         odom = None if odom_pose is None else np.array([odom_pose[0], odom_pose[1], math.radians(odom_pose[2])])
         if self.filter.empty:
             self.filter.reset(poses, weights, self.place_sigma[0], self.place_sigma[1])
@@ -303,7 +298,7 @@ class PoseNavigator:
             return False
         if self.filter.mass_near(self.goal_pose, *self.arrive) < self.arrive_confidence:
             return False
-        if self._goal_appearance is None or self.goal_match is None or self._last_weighted is None:
+        if self._goal_appearance is None or self.goal_match is None or self.pictures.last_weighted is None:
             return True
         return self._picture_matches_goal()
 
@@ -351,53 +346,6 @@ class PoseNavigator:
         self._bumped = None
 
     # ------------------------------------------------------------------ internals
-    def _matches(self, appearance: np.ndarray, count: int | None = None,
-                 sharpen: bool = False) -> tuple[np.ndarray, np.ndarray, float]:
-        """Poses of the nearest training appearances, their weights, the best distance."""
-        appearance = np.asarray(appearance, dtype=np.float32)
-        if appearance.shape != (self.model.appearances.shape[1],):
-            raise LearningError(f"an appearance of this model has {self.model.appearances.shape[1]} numbers, "
-                                f"not shape {appearance.shape}")
-        if sharpen:
-            # One picture alone (a goal): trust its best matches more, PHOG above all
-            # (measured: the right place first 70 % of the time against 60 %).
-            if self._goal_weighted is None:
-                self._goal_weighted = _weighted(self.model.appearances, self.model, self.goal_sharpness)
-            found, distances = nearest(_weighted(appearance[None], self.model, self.goal_sharpness),
-                                       self._goal_weighted, count or self.matches)
-            d = distances[0].astype(np.float64)
-            weights = np.exp(-0.5 * (d ** 2 - d.min() ** 2)) + 1e-12
-            return self._turned(appearance, found[0]), weights, float(d[0])
-        weighted = _weighted(appearance[None], self.model)
-        self._last_weighted = weighted[0]
-        self._last_raw = appearance
-        found, distances = nearest(weighted, self._weighted, count or self.matches, reference_sq=self._weighted_sq)
-        d = distances[0].astype(np.float64)
-        weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
-        return self._turned(appearance, found[0]), weights, float(d[0])
-
-    def _compass_matches(self, appearance: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
-        """Poses (turned by the compass) and weights of the ``count`` training
-        pictures whose strips agree best with this one at any sideways shift: a
-        goal picture taken a few tens of degrees from every training picture
-        there still finds its place. Every training picture is compared, once
-        per goal."""
-        distance, turn = compass(appearance, self.model.appearances, self.model.appearance)
-        found = np.argsort(distance, kind="stable")[:count]
-        poses = self.model.poses[found].copy()
-        poses[:, 2] = wrap(poses[:, 2] + turn[found])
-        weights = np.exp(-0.5 * ((distance[found] - distance[found].min()) / self.compass_sigma) ** 2) + 1e-12
-        return poses, weights
-
-    def _turned(self, appearance: np.ndarray, found: np.ndarray) -> np.ndarray:
-        """The poses of training pictures ``found``, each turned by how far the
-        compass says this picture's camera is turned from that one's."""
-        poses = self.model.poses[found].copy()
-        if self.use_compass:
-            _, turn = compass(appearance, self.model.appearances[found], self.model.appearance)
-            poses[:, 2] = wrap(poses[:, 2] + turn)
-        return poses
-
     def _likelihood(self, poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
         particles = self.filter.poses
         dxy = np.hypot(particles[:, None, 0] - poses[None, :, 0], particles[:, None, 1] - poses[None, :, 1])
@@ -442,13 +390,3 @@ class PoseNavigator:
     def _require_goal(self) -> None:
         if self._goals is None:
             raise LearningError("set a goal (picture or pose) before navigating")
-
-
-def _weighted(appearances: np.ndarray, model: PoseModel, phog_sharpness: float = 1.0) -> np.ndarray:
-    """Appearances with each half divided by its same-spot scale: one distance
-    then weighs PHOG and thumbnail by how much each varies at one spot."""
-    phog_scale, thumbnail_scale = model.match_scales
-    phog_scale /= phog_sharpness
-    return np.ascontiguousarray(np.hstack([phog_part(appearances, model.appearance) / phog_scale,
-                                           thumbnail_part(appearances, model.appearance) / thumbnail_scale]),
-                                dtype=np.float32)

@@ -1,0 +1,100 @@
+"""A picture's place on the pose map: the training pictures nearest it in
+appearance, where they were taken, and how much each match counts.
+
+Distances weigh PHOG and thumbnail by how much each varies at one spot (the
+model's same-spot scales); with the compass, every found pose is turned by how
+far this picture's camera is turned from the training picture's. A goal picture,
+placed alone, may be searched ``sharpen``-ed (PHOG trusted more) or by the
+compass over every training picture. Pure: arrays in, arrays out.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from brain.learning.errors import LearningError
+from brain.learning.place_recognition import compass, nearest, phog_part, thumbnail_part
+from brain.learning.pose_graph import wrap
+from brain.learning.pose_model import PoseModel
+
+
+class PictureMatcher:
+    """Finds a picture's matches among a ``PoseModel``'s training pictures.
+
+    ``matches``: training appearances consulted per picture; ``use_compass``:
+    turn found poses by the strip compass (old models have no strip);
+    ``compass_sigma``: the compass distance that halves a goal match's weight
+    (about); ``goal_sharpness``: how much more PHOG is trusted when placing one
+    picture alone. ``last_weighted`` / ``last_raw`` keep the last searched
+    picture (as searched, and as described) for comparing it with the goal.
+    """
+
+    def __init__(self, model: PoseModel, matches: int = 24, use_compass: bool = True,
+                 compass_sigma: float = 0.05, goal_sharpness: float = 4.0) -> None:
+        self.model = model
+        self.matches = int(matches)
+        self.use_compass = bool(use_compass) and model.appearance.strip_length > 0
+        self.compass_sigma = float(compass_sigma)
+        self.goal_sharpness = float(goal_sharpness)
+        self._goal_weighted: np.ndarray | None = None
+        self.last_weighted: np.ndarray | None = None
+        self.last_raw: np.ndarray | None = None
+        self._weighted = weighted_appearances(model.appearances, model)
+        self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
+
+    def find(self, appearance: np.ndarray, count: int | None = None,
+                 sharpen: bool = False) -> tuple[np.ndarray, np.ndarray, float]:
+        """Poses of the nearest training appearances, their weights, the best distance."""
+        appearance = np.asarray(appearance, dtype=np.float32)
+        if appearance.shape != (self.model.appearances.shape[1],):
+            raise LearningError(f"an appearance of this model has {self.model.appearances.shape[1]} numbers, "
+                                f"not shape {appearance.shape}")
+        if sharpen:
+            # One picture alone (a goal): trust its best matches more, PHOG above all
+            # (measured: the right place first 70 % of the time against 60 %).
+            if self._goal_weighted is None:
+                self._goal_weighted = weighted_appearances(self.model.appearances, self.model, self.goal_sharpness)
+            found, distances = nearest(weighted_appearances(appearance[None], self.model, self.goal_sharpness),
+                                       self._goal_weighted, count or self.matches)
+            d = distances[0].astype(np.float64)
+            weights = np.exp(-0.5 * (d ** 2 - d.min() ** 2)) + 1e-12
+            return self.turned(appearance, found[0]), weights, float(d[0])
+        weighted = weighted_appearances(appearance[None], self.model)
+        self.last_weighted = weighted[0]
+        self.last_raw = appearance
+        found, distances = nearest(weighted, self._weighted, count or self.matches, reference_sq=self._weighted_sq)
+        d = distances[0].astype(np.float64)
+        weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
+        return self.turned(appearance, found[0]), weights, float(d[0])
+
+    def compass_matches(self, appearance: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """Poses (turned by the compass) and weights of the ``count`` training
+        pictures whose strips agree best with this one at any sideways shift: a
+        goal picture taken a few tens of degrees from every training picture
+        there still finds its place. Every training picture is compared, once
+        per goal."""
+        distance, turn = compass(appearance, self.model.appearances, self.model.appearance)
+        found = np.argsort(distance, kind="stable")[:count]
+        poses = self.model.poses[found].copy()
+        poses[:, 2] = wrap(poses[:, 2] + turn[found])
+        weights = np.exp(-0.5 * ((distance[found] - distance[found].min()) / self.compass_sigma) ** 2) + 1e-12
+        return poses, weights
+
+    def turned(self, appearance: np.ndarray, found: np.ndarray) -> np.ndarray:
+        """The poses of training pictures ``found``, each turned by how far the
+        compass says this picture's camera is turned from that one's."""
+        poses = self.model.poses[found].copy()
+        if self.use_compass:
+            _, turn = compass(appearance, self.model.appearances[found], self.model.appearance)
+            poses[:, 2] = wrap(poses[:, 2] + turn)
+        return poses
+
+
+def weighted_appearances(appearances: np.ndarray, model: PoseModel, phog_sharpness: float = 1.0) -> np.ndarray:
+    """Appearances with each half divided by its same-spot scale: one distance
+    then weighs PHOG and thumbnail by how much each varies at one spot."""
+    phog_scale, thumbnail_scale = model.match_scales
+    phog_scale /= phog_sharpness
+    return np.ascontiguousarray(np.hstack([phog_part(appearances, model.appearance) / phog_scale,
+                                           thumbnail_part(appearances, model.appearance) / thumbnail_scale]),
+                                dtype=np.float32)
