@@ -22,7 +22,7 @@ Where am I: a nearest-centre answer alone is fooled by look-alike scenes (thesis
 carried through the learned transition model by the reported action and multiplied
 by an observation likelihood from the distances to every state's centre; the most
 probable state wins. A look-alike elsewhere in the map is unlikely after the
-robot's recent history, so it is not chosen.
+robot's recent history, so it is not chosen. The filter lives in ``state_belief``.
 
 Learning while driving: each report of (action, outcome) followed by the next
 observation adds one count C(previous state, action, new state), and prioritized
@@ -43,8 +43,11 @@ from brain.learning.phog import phog_descriptor
 from brain.learning.policy import choose_action
 from brain.learning.policy_iteration import policy_iteration
 from brain.learning.prioritized_sweeping import PrioritizedSweeper
+from brain.learning.state_belief import StateBelief, typical_radius
 from brain.learning.states import Localization
 from brain.learning.value_iteration import PlanResult, value_iteration
+
+__all__ = ["ACTION_SELECTIONS", "PLANNERS", "ActionChoice", "Navigator", "StateBelief"]
 
 # How a goal is first planned; learned steps are then always folded in by
 # prioritized sweeping. "random" is the thesis's baseline: random actions.
@@ -69,56 +72,6 @@ class ActionChoice:
     state: int
     confidence: float
     greedy: bool
-
-
-class StateBelief:
-    """A discrete Bayes filter over the model's states.
-
-    Prediction moves the belief through T of the executed action (mass of states
-    where that action was never tried spreads evenly: the model does not know where
-    it goes); a small ``floor`` of even probability keeps every state possible, so
-    a wrong belief recovers. Correction weighs each state by
-    ``exp(-(d_s^2 - d_min^2) / (2 scale^2))``, d_s the distance of the observation to
-    state s's centre and ``scale`` the typical training distance to a centre.
-    """
-
-    def __init__(self, n_states: int, scale: float, floor: float = 0.02) -> None:
-        if not scale > 0:
-            raise LearningError(f"observation scale must be positive, got {scale}")
-        if not 0.0 < floor < 1.0:
-            raise LearningError(f"belief floor must lie in (0, 1), got {floor}")
-        self.n_states = n_states
-        self.scale = float(scale)
-        self.floor = float(floor)
-        self.probabilities = np.full(n_states, 1.0 / n_states)
-
-    def reset(self) -> None:
-        """Forget where the robot is (it was carried away, or just switched on)."""
-        self.probabilities = np.full(self.n_states, 1.0 / self.n_states)
-
-    def predict(self, T_action: sp.csr_matrix) -> None:
-        """Carry the belief through one action's (S, S) transition matrix."""
-        belief = self.probabilities
-        moved = T_action.T @ belief
-        unknown = np.diff(T_action.indptr) == 0
-        moved += belief[unknown].sum() / self.n_states
-        self.probabilities = self._with_floor(moved)
-
-    def correct(self, distances: np.ndarray) -> None:
-        """Weigh the belief by an observation's distances to every centre."""
-        squared = np.asarray(distances, dtype=np.float64) ** 2
-        log_likelihood = -(squared - squared.min()) / (2.0 * self.scale ** 2)
-        posterior = self._with_floor(self.probabilities) * np.exp(log_likelihood)
-        self.probabilities = posterior / posterior.sum()
-
-    @property
-    def most_probable(self) -> int:
-        return int(np.argmax(self.probabilities))
-
-    def _with_floor(self, belief: np.ndarray) -> np.ndarray:
-        total = belief.sum()
-        belief = belief / total if total > 0 else np.full(self.n_states, 1.0 / self.n_states)
-        return (1.0 - self.floor) * belief + self.floor / self.n_states
 
 
 class Navigator:
@@ -171,7 +124,7 @@ class Navigator:
         self._selectable = np.zeros((counts.n_states, counts.n_actions), dtype=bool)
         for name in model.selectable_actions:
             self._selectable[:, counts.action_index(name)] = True
-        scale = observation_scale if observation_scale is not None else _typical_radius(model)
+        scale = observation_scale if observation_scale is not None else typical_radius(model)
         self.belief = StateBelief(counts.n_states, scale, belief_floor)
         self._goals: np.ndarray | None = None
         self._sweeper: PrioritizedSweeper | None = None
@@ -428,19 +381,3 @@ class Navigator:
                 next_states, probabilities = next_states[moved], probabilities[moved] / probabilities[moved].sum()
             self._sweeper.update_transition(state, action, next_states, probabilities,
                                             reward=counts.mean_reward(state, action))
-
-
-def _typical_radius(model: Model) -> float:
-    """The median training radius of the states, or, for a quantizer without radii,
-    half the median distance between neighbouring centres."""
-    radii = model.quantizer.radii
-    if radii is not None and np.any(radii > 0):
-        return float(np.median(radii[radii > 0]))
-    centres = model.quantizer.centres.astype(np.float64)
-    if len(centres) < 2:
-        return 1.0
-    squared = (np.sum(centres ** 2, axis=1)[:, None] + np.sum(centres ** 2, axis=1)[None, :]
-               - 2 * centres @ centres.T)
-    np.fill_diagonal(squared, np.inf)
-    nearest = np.sqrt(np.maximum(squared.min(axis=1), 0.0))
-    return max(float(np.median(nearest)) / 2.0, 1e-12)
