@@ -15,7 +15,7 @@ from typing import Sequence
 import cv2
 import numpy as np
 
-from sim.motion import PIONEER_2DX, Footprint
+from sim.body_models import PIONEER_2DX, Footprint
 from sim.world import World
 
 Pose = Sequence[float]
