@@ -41,7 +41,7 @@ from brain.learning.pose_map import (MapInput, MapSettings, action_motions, buil
 from brain.learning.pose_model import PoseModel
 from brain.learning.states import METHODS, cluster_states, count_lattice_poses, estimate_cluster_count
 from brain.learning.transitions import TransitionCounts
-from memory.dataset import Dataset, DatasetError, Record, load_picture
+from memory.dataset import Dataset, DatasetError, Record, load_picture, next_row_follows
 from memory.outcome import BLOCKED_OUTCOMES
 
 # progress(label, total) -> a context manager whose value is advance(n).
@@ -146,7 +146,7 @@ def build_model(datasets: Sequence[Dataset], options: ProcessOptions,
         for dataset in datasets:
             n = len(dataset.records)
             states = labels[offset:offset + n]
-            steps = (states[:-1] >= 0) & (states[1:] >= 0) & _follows(dataset.records)
+            steps = (states[:-1] >= 0) & (states[1:] >= 0) & next_row_follows(dataset.records)
             taken = np.array([action_index[r.action] for r in dataset.records[:-1]],
                              dtype=np.int64)
             counts.add_many(states[:-1][steps], taken[steps], states[1:][steps])
@@ -217,14 +217,6 @@ def _described(datasets: Sequence[Dataset], settings, label: str, options: Proce
     if options.on_bad == "skip":
         return (records, *extracted)
     return records, extracted, np.arange(len(records))
-
-
-def _follows(records: Sequence[Record]) -> np.ndarray:
-    """(N - 1,) whether each row's next row is the picture its action led to: the
-    next sequence number in the same writer session."""
-    seqs = np.array([r.seq for r in records], dtype=np.int64)
-    sessions = np.array([r.session for r in records], dtype=np.int64)
-    return (np.diff(seqs) == 1) & (sessions[1:] == sessions[:-1])
 
 
 def _picture_size(record: Record) -> list[int]:

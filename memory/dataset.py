@@ -25,7 +25,7 @@ import csv
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable
+from typing import Callable, Iterable, Sequence
 
 import cv2
 import numpy as np
@@ -36,8 +36,8 @@ from memory.dataset_format import (KNOWN_OUTCOMES, LABELS_FILE, LEGACY_LOG_COLUM
 from memory.dataset_writer import DatasetWriter, PendingRecord
 
 __all__ = ["KNOWN_OUTCOMES", "LABELS_FILE", "LEGACY_LOG_COLUMNS", "LOG_COLUMNS", "LOG_FILE", "PICTURES_DIR",
-           "Dataset", "DatasetError", "DatasetWriter", "PendingRecord", "Record", "load_picture", "read_dataset",
-           "read_datasets", "read_labels", "write_labels"]
+           "Dataset", "DatasetError", "DatasetWriter", "PendingRecord", "Record", "load_picture", "next_row_follows",
+           "read_dataset", "read_datasets", "read_labels", "write_labels"]
 
 
 @dataclass
@@ -102,6 +102,14 @@ def read_datasets(
     report: Callable[[str], None] | None = None,
 ) -> list[Dataset]:
     return [read_dataset(folder, on_bad=on_bad, report=report) for folder in folders]
+
+
+def next_row_follows(records: Sequence[Record]) -> np.ndarray:
+    """(N - 1,) whether each row's next row is the picture its action led to: the
+    next sequence number in the same writer session."""
+    seqs = np.array([r.seq for r in records], dtype=np.int64)
+    sessions = np.array([r.session for r in records], dtype=np.int64)
+    return (np.diff(seqs) == 1) & (sessions[1:] == sessions[:-1])
 
 
 def load_picture(record_or_path: Record | str | os.PathLike) -> np.ndarray:

@@ -21,7 +21,7 @@ writer had not taken yet.
 Then the checks: the dataset reads clean (no bad row); at most one record lost
 per kill (the action in flight); every restart (after a kill, or a training
 restart, which opens a new writer) begins a new writer session, and no transition
-the learners form (``segments_of`` of the pose map, ``_follows`` of the cluster
+the learners form (``segments_of`` of the pose map, ``next_row_follows`` of the cluster
 model) pairs a record from before a restart with one after it; the memory log
 reads back (every file opens, every entry decodes) and no file (its -wal, -shm and
 pictures included) is over its size limit + 10%; and the robot never moving
@@ -31,6 +31,9 @@ own record of when it last drove the wheels, 10 ms steps). Figures are printed a
 written as JSON.
 
     python scripts/bench_soak.py [--minutes 60] [--seed 1] [--memory-log-mb 4] [--out DIR] [--json soak.json]
+
+The fault plan and the watch are ``soak_faults``'s, the data checks ``soak_checks``'s
+(beside this script); this one runs the brains and reports.
 """
 
 from __future__ import annotations
@@ -39,8 +42,6 @@ import json
 import logging
 import math
 import queue
-import random
-import sqlite3
 import sys
 import tempfile
 import time
@@ -48,155 +49,25 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import click
-import numpy as np
 
 from body.errors import BodyError
-from body.fakerobot import FakePioneer, fake_robot
+from body.fakerobot import fake_robot
 from brain.config import BrainConfig
-from brain.learning.pose_map import segments_of
-from brain.processing import _follows
 from brain.session import RobotSession
 from memory import names
-from memory.clock import Clock, VirtualClock
-from memory.dataset import Record, read_dataset
-from memory.errors import MemoryStoreError
-from memory.log import PICTURES_DIR, MemoryLog, MemoryLogArchive
+from memory.clock import VirtualClock
+from memory.dataset import read_dataset
+from memory.log import MemoryLog
+from soak_checks import crossing, memory_log_report, restart_problems, transitions
+from soak_faults import DURATIONS_S, GAP_S, KINDS, StallingCamera, Watch, fault_plan
 
-KINDS = ("silent", "deaf", "noise", "camera", "kill")
-DURATIONS_S = {"silent": (1.5, 12.0), "deaf": (1.5, 12.0), "noise": (10.0, 60.0), "camera": (1.0, 8.0),
-               "kill": (2.5, 5.0)}  # [s] kill: the wait before the restart
-GAP_S = (40.0, 100.0)  # [s] robot time between two faults
-NOISE = 0.01  # fraction of bytes dropped, and again of bytes corrupted
-WATCH_PERIOD_S = 0.05  # [s] how often the watch looks at the robot
+__all__ = ["KINDS", "DURATIONS_S", "GAP_S", "crossing", "fault_plan", "memory_log_report", "restart_problems", "soak",
+           "transitions"]
+
 UNATTENDED_LIMIT_S = 2.0  # [s]
 ROBOT_NAME = "soak"
 MEMORY_LOG_MB = 4.0  # [MiB] per memory log file: an hour's camera frames rotate it many times
 MEMORY_LOG_SLACK = 0.10  # a file may overshoot its limit by this share
-
-
-@dataclass
-class Fault:
-    at_s: float  # [s, robot time]
-    kind: str
-    duration_s: float
-
-
-def fault_plan(minutes: float, seed: int) -> list[Fault]:
-    """Faults at seeded times, the kinds in shuffled rounds so each comes up evenly."""
-    rng = random.Random(seed)
-    plan, t, kinds = [], 0.0, []
-    while True:
-        t += rng.uniform(*GAP_S)
-        if t >= minutes * 60.0 - 20.0:
-            return plan
-        if not kinds:
-            kinds = list(KINDS)
-            rng.shuffle(kinds)
-        kind = kinds.pop()
-        plan.append(Fault(round(t, 2), kind, round(rng.uniform(*DURATIONS_S[kind]), 2)))
-
-
-class StallingCamera:
-    """The session's camera, with reads that hang until ``stalled_until_s``."""
-
-    def __init__(self, camera, clock: Clock) -> None:
-        self.camera = camera
-        self.clock = clock
-        self.stalled_until_s = -math.inf
-
-    def read(self):
-        wait_s = self.stalled_until_s - self.clock.now()
-        if wait_s > 0:
-            self.clock.sleep(wait_s)
-        return self.camera.read()
-
-    def close(self) -> None:
-        self.camera.close()
-
-
-@dataclass
-class Spell:
-    kind: str  # silent, deaf, dead (between a kill and the next brain's connect)
-    start_s: float
-    end_s: float = math.nan
-    driven_s: float = 0.0  # [s] how long after the start the firmware still drove the wheels
-
-
-@dataclass
-class Watch:
-    """A clock participant that applies the link and camera faults when due and
-    measures every spell in which nobody attends the robot."""
-
-    clock: Clock
-    plan: list[Fault]
-    spells: list[Spell] = field(default_factory=list)
-    robot: FakePioneer | None = None
-    camera: StallingCamera | None = None
-    dead: bool = False  # no brain connected: from a kill to the next brain's connect
-    kill_due: bool = False
-    _ends: list = field(default_factory=list)  # (time, undo)
-    _next: int = 0
-    _spell: Spell | None = None
-    _spell_robot: FakePioneer | None = None
-    _stop: bool = False
-
-    def start(self) -> "Watch":
-        self._thread = self.clock.start_thread(self._run, "soak-watch")
-        return self
-
-    def stop(self) -> None:
-        self._stop = True
-        self.clock.notify()
-        self.clock.join(self._thread, 5.0)
-
-    def attach(self, robot: FakePioneer, camera: StallingCamera) -> None:
-        self.robot, self.camera, self.dead = robot, camera, False
-
-    def _run(self) -> None:
-        while not self._stop:
-            self.clock.wait_for(lambda: self._stop, WATCH_PERIOD_S)
-            now = self.clock.now()
-            for end in [e for e in self._ends if e[0] <= now]:
-                self._ends.remove(end)
-                end[1]()
-            while self._next < len(self.plan) and self.plan[self._next].at_s <= now:
-                self._begin(self.plan[self._next])
-                self._next += 1
-            self._observe(now)
-
-    def _begin(self, fault: Fault) -> None:
-        robot, until = self.robot, self.clock.now() + fault.duration_s
-        if fault.kind == "kill":
-            self.kill_due = True
-        elif robot is None or self.dead:
-            return
-        elif fault.kind == "silent":
-            robot.go_silent()
-            self._ends.append((until, robot.speak_again))
-        elif fault.kind == "deaf":
-            robot.go_deaf()
-            self._ends.append((until, robot.hear_again))
-        elif fault.kind == "noise":
-            robot.drop = robot.corrupt = NOISE
-            self._ends.append((until, lambda: setattr(robot, "drop", 0.0) or setattr(robot, "corrupt", 0.0)))
-        elif fault.kind == "camera" and self.camera is not None:
-            self.camera.stalled_until_s = until
-
-    def _observe(self, now: float) -> None:
-        robot = self.robot
-        kind = "dead" if self.dead else "silent" if robot and robot.silent else "deaf" if robot and robot.deaf else None
-        spell = self._spell
-        if spell is not None and (kind is None or kind != spell.kind):
-            spell.end_s = now
-            self.spells.append(spell)
-            self._spell = spell = None
-        if kind is not None and spell is None:
-            self._spell = spell = Spell(kind, now)
-            self._spell_robot = robot
-        if spell is not None and self._spell_robot is not None:
-            driven = self._spell_robot.last_driven_s
-            if driven is not None and driven >= spell.start_s:
-                spell.driven_s = max(spell.driven_s, driven - spell.start_s)
 
 
 @dataclass
@@ -318,102 +189,6 @@ def run_segment(clock: VirtualClock, watch: Watch, out: Path, seed: int, life: i
     segment.end_s = clock.now()
     return segment
 
-
-def transitions(records: list[Record]) -> list[tuple[int, int]]:
-    """The (seq, next seq) pairs the learners take as transitions in one dataset's
-    records (log order): the pose map's (``segments_of``) and the cluster model's
-    (``_follows``), together."""
-    if len(records) < 2:
-        return []
-    seqs = np.array([r.seq for r in records], dtype=np.int64)
-    sessions = np.array([r.session for r in records], dtype=np.int64)
-    segment = segments_of(np.zeros(len(records), dtype=np.int64), seqs, sessions)
-    steps = (segment[1:] == segment[:-1]) | _follows(records)
-    return [(records[i].seq, records[i + 1].seq) for i in np.flatnonzero(steps)]
-
-
-def crossing(pairs: list[tuple[int, int]], cuts: list[int]) -> list[tuple[int, int]]:
-    """The pairs that join a record up to a cut (a seq: the last record before a
-    restart) with one after it."""
-    cuts = sorted(set(cuts))
-    return [(a, b) for a, b in pairs
-            if any(min(a, b) <= cut < max(a, b) for cut in cuts)]
-
-
-def restart_problems(records: list[Record], writers: list[dict]) -> tuple[list[str], int]:
-    """Whether each writer's first record (after ``after_seq``, before the next
-    writer's) carries that writer's session, newer than every session before it.
-    The problems, and how many writers wrote no record to check."""
-    problems, empty = [], 0
-    for k, writer in enumerate(writers):
-        until = writers[k + 1]["after_seq"] if k + 1 < len(writers) else math.inf
-        mine = [r for r in records if writer["after_seq"] < r.seq <= until]
-        if not mine:
-            empty += 1
-            continue
-        first = min(mine, key=lambda r: r.seq)
-        before = [r.session for r in records if r.seq <= writer["after_seq"]]
-        if first.session != writer["session"]:
-            problems.append(f"writer {k + 1}: first record seq {first.seq} carries session {first.session}, "
-                            f"its writer's is {writer['session']}")
-        elif before and first.session <= max(before):
-            problems.append(f"writer {k + 1}: first record seq {first.seq} carries session {first.session}, "
-                            f"not newer than session {max(before)} before it")
-    return problems, empty
-
-
-def memory_log_report(path: Path, limit_bytes: int) -> dict:
-    """Every file of the memory log at ``path``: opened on its own (integrity
-    check, format, entry count) and measured as its writer counts it (the file, its
-    -wal and -shm, its pictures folder); then every entry read back and decoded
-    through the archive, as ``brain memory`` reads it."""
-    archive = MemoryLogArchive(path)
-    files, problems, stored = [], [], 0
-    for file in archive.files():
-        size = sum(Path(f"{file}{suffix}").stat().st_size for suffix in ("", "-wal", "-shm")
-                   if Path(f"{file}{suffix}").exists())
-        entries = None
-        try:
-            conn = sqlite3.connect(f"{file.resolve().as_uri()}?mode=ro", uri=True)
-            try:
-                (integrity,) = conn.execute("PRAGMA integrity_check").fetchone()
-                meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
-                (entries,) = conn.execute("SELECT count(*) FROM entries").fetchone()
-            finally:
-                conn.close()
-            if integrity != "ok":
-                problems.append(f"{file.name}: integrity check says {integrity!r}")
-            pictures = path.parent / PICTURES_DIR / f"{path.stem}-{int(meta['generation']):06d}"
-            if pictures.is_dir():
-                size += sum(item.stat().st_size for item in pictures.iterdir() if item.is_file())
-            stored += entries
-        except (sqlite3.Error, KeyError, ValueError) as exc:
-            problems.append(f"{file.name}: does not open ({exc})")
-        files.append({"file": file.name, "bytes": size, "entries": entries})
-    decoded = 0
-    try:
-        for row in archive.query():
-            try:
-                row.value()
-                decoded += 1
-            except (MemoryStoreError, ValueError, TypeError) as exc:
-                if len(problems) < 10:
-                    problems.append(f"{row.file.name} entry {row.id} ({row.name}): does not decode ({exc})")
-        runs = len(archive.runs())
-    except MemoryStoreError as exc:
-        problems.append(str(exc))
-        runs = 0
-    if not files:
-        problems.append(f"{path}: no memory log written")
-    elif decoded != stored:
-        problems.append(f"{decoded} entries decoded of {stored} stored")
-    folder_bytes = sum(item.stat().st_size for item in path.parent.rglob("*") if item.is_file()) \
-        if path.parent.is_dir() else 0
-    largest = max(files, key=lambda f: f["bytes"], default={"file": None, "bytes": 0})
-    return {"files": files, "entries": decoded, "runs": runs, "limit_bytes": limit_bytes,
-            "largest_file": largest["file"], "largest_bytes": largest["bytes"],
-            "largest_share_of_limit": round(largest["bytes"] / limit_bytes, 3),
-            "folder_bytes": folder_bytes, "problems": problems}
 
 
 def soak(minutes: float, seed: int, out: Path, progress=None, memory_log_mb: float = MEMORY_LOG_MB) -> dict:

@@ -19,12 +19,14 @@ SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "bench_soak.py"
 
 @pytest.fixture(scope="module")
 def soak_script():
+    sys.path.insert(0, str(SCRIPT.parent))  # as when run: its own folder first, for soak_faults and soak_checks
     spec = importlib.util.spec_from_file_location("bench_soak", SCRIPT)
     module = importlib.util.module_from_spec(spec)
     sys.modules["bench_soak"] = module
     spec.loader.exec_module(module)
     yield module
     sys.modules.pop("bench_soak", None)
+    sys.path.remove(str(SCRIPT.parent))
 
 
 def test_the_plan_is_seeded_spaced_and_has_every_kind(soak_script):
