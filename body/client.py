@@ -42,11 +42,12 @@ from body.arcos.params import RobotParams
 from body.arcos.receiver import PacketReceiver
 from body.arcos.sip import is_sip
 from body.blindstop import BlindStop
-from body.errors import BodyError, LinkLostError, PortError
+from body.errors import BodyError, LinkLostError
 from body.handshake import HANDSHAKE_BUDGET_S, HANDSHAKE_TRIES
 from body.opening import SessionOpening
-from body.port import open_port, set_timeout
+from body.port import close_quietly, set_timeout
 from body.robotstate import LinkState, LinkStatus, RobotState, SipStates
+from body.statefeed import StateFeed
 from memory.clock import Clock
 
 _log = logging.getLogger(__name__)
@@ -89,7 +90,6 @@ class PioneerClient:
             )
         self.url = port_url
         self._clock = clock
-        self._baud = baud
         self.sip_timeout_s = float(sip_timeout_s)
         self.sip_stale_s = float(sip_stale_s)
         self._pulse_interval_s = float(pulse_interval_s)
@@ -108,10 +108,8 @@ class PioneerClient:
         self.params: RobotParams | None = None
         self._port = None
         self._write_lock = threading.Lock()
-        self._state_lock = threading.Lock()
-        self._state: RobotState | None = None
+        self._feed = StateFeed()
         self._link = LinkState(LinkStatus.CLOSED, "not connected yet", clock.now(), 0)
-        self._state_listeners: list[Callable[[RobotState], None]] = []
         self._closing = False
         self._last_sent_s = clock.now()
         self._last_sip_s = clock.now()
@@ -190,8 +188,7 @@ class PioneerClient:
     @property
     def state(self) -> RobotState | None:
         """The latest robot state, None before the first SIP."""
-        with self._state_lock:
-            return self._state
+        return self._feed.latest
 
     @property
     def link(self) -> LinkState:
@@ -221,8 +218,7 @@ class PioneerClient:
     def add_state_listener(self, listener: Callable[[RobotState], None]) -> Callable[[], None]:
         """Call ``listener(state)`` (in the link thread) for every SIP; returns the
         function that removes it. A listener must return quickly and never wait."""
-        self._state_listeners.append(listener)
-        return lambda: self._state_listeners.remove(listener) if listener in self._state_listeners else None
+        return self._feed.add_listener(listener)
 
     def send(self, frame: bytes) -> bool:
         """Write one command packet; False (nothing written) while the link is down
@@ -265,15 +261,7 @@ class PioneerClient:
 
     # -- one connection session
     def _start_session(self) -> None:
-        port = open_port(self.url, self._baud, self._read_timeout_s)
-        try:
-            opened = self._opening.run(port)
-        except (serial.SerialException, OSError) as exc:
-            self._close_quietly(port)
-            raise PortError(f"port {self.url} failed during the handshake: {exc}") from None
-        except BodyError:
-            self._close_quietly(port)
-            raise
+        port, opened = self._opening.open()
         with self._write_lock:
             self._port = port
             self._receiver = opened.receiver
@@ -346,14 +334,9 @@ class PioneerClient:
         blind_s = self._blind.clear(now)
         if blind_s is not None:
             self._warn(f"robot on {self.url} heard again after {blind_s:.1f} s stopped")
-        with self._state_lock:
-            self._state = state
+        self._feed.store(state)
         self._clock.notify()
-        for listener in list(self._state_listeners):
-            try:
-                listener(state)
-            except Exception:  # a listener's bug must not kill the link
-                _log.exception("robot state listener %r failed", listener)
+        self._feed.tell_listeners(state)
 
     def _lose(self, reason: str) -> None:
         state = self.state
@@ -406,11 +389,4 @@ class PioneerClient:
         with self._write_lock:
             port, self._port = self._port, None
         if port is not None:
-            self._close_quietly(port)
-
-    @staticmethod
-    def _close_quietly(port) -> None:
-        try:
-            port.close()
-        except (serial.SerialException, OSError):
-            pass
+            close_quietly(port)

@@ -13,14 +13,16 @@ from dataclasses import dataclass
 from functools import partial
 from typing import Callable, Mapping
 
+import serial
+
 from body.arcos import commands as cmd
 from body.arcos.identity import RobotIdentity
 from body.arcos.params import RobotParams, params_for
 from body.arcos.receiver import PacketReceiver
 from body.arcos.sip import decode_sip, is_sip
-from body.errors import HandshakeError, PacketError
+from body.errors import BodyError, HandshakeError, PacketError, PortError
 from body.handshake import HANDSHAKE_BUDGET_S, HANDSHAKE_TRIES, Handshake
-from body.port import set_timeout
+from body.port import close_quietly, open_port, set_timeout
 from memory.clock import Clock
 
 OPEN_ROUNDS = 5  # handshake + OPEN rounds before a robot that never sends SIPs is given up
@@ -59,6 +61,7 @@ class SessionOpening:
     ) -> None:
         self.url = url
         self._clock = clock
+        self._baud = baud
         self._handshake = partial(
             Handshake, url, clock, self, baud=baud, reply_timeout_s=reply_timeout_s, tries=tries, budget_s=budget_s
         )
@@ -67,6 +70,20 @@ class SessionOpening:
         self._overrides = dict(params_overrides or {})
         self._warn = warn
         self._backlog: list[bytes] = []  # packets read ahead of the one asked for
+
+    def open(self) -> tuple[object, OpenedSession]:
+        """Open the port and run the opening on it: (the port, the session). A
+        failed opening closes the port again and raises a one-line ``PortError``
+        or ``HandshakeError``."""
+        port = open_port(self.url, self._baud, self._read_timeout_s)
+        try:
+            return port, self.run(port)
+        except (serial.SerialException, OSError) as exc:
+            close_quietly(port)
+            raise PortError(f"port {self.url} failed during the handshake: {exc}") from None
+        except BodyError:
+            close_quietly(port)
+            raise
 
     def run(self, port) -> OpenedSession:
         self._backlog = []

@@ -54,3 +54,11 @@ def set_timeout(port, timeout_s: float) -> None:
     # Setting pyserial's timeout reconfigures the port: only when it changes.
     if port.timeout != timeout_s:
         port.timeout = timeout_s
+
+
+def close_quietly(port) -> None:
+    """Close a port that may already be broken; its errors no longer matter."""
+    try:
+        port.close()
+    except (serial.SerialException, OSError):
+        pass
