@@ -5,6 +5,7 @@ synthesised scenes from its wall textures under changed light with sensor noise.
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 import cv2
@@ -73,8 +74,8 @@ def view_of(scene: np.ndarray, rng: np.random.Generator, width: int, height: int
 
 def simulator_available() -> bool:
     try:
-        import sim.places  # noqa: F401
-        import sim.render  # noqa: F401
+        for module in ("sim.places", "sim.render"):
+            importlib.import_module(module)
     except ImportError:
         return False
     return True

@@ -70,26 +70,52 @@ def test_settings_saved_before_the_compass_load_without_a_strip():
     assert distance.tolist() == [0.0, 0.0, 0.0] and turn.tolist() == [0.0, 0.0, 0.0]
 
 
+def _grid_model(renderer, poses) -> PoseModel:
+    """A pose model of pictures rendered at ``poses`` [mm, mm, deg], placed at their true poses."""
+    appearances = np.stack([SETTINGS.describe(renderer.render(p)) for p in poses])
+    truth = np.array([(x, y, math.radians(t)) for x, y, t in poses])
+    n = len(poses)
+    motions = np.array([(500.0, 0.0, 0.0), (0.0, 0.0, math.pi / 2), (0.0, 0.0, -math.pi / 2)])
+    return PoseModel(SETTINGS, MapSettings(), truth, appearances, [f"p{i}" for i in range(n)], np.arange(n),
+                     np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool), ["move", "left", "right"], motions,
+                     match_scales=(0.1, 0.7))
+
+
+def _arena_grid(skip=()) -> list[tuple[float, float, float]]:
+    return [(x, y, t) for x in range(500, 4000, 500) for y in range(500, 4000, 500) for t in (0.0, 90.0, 180.0, 270.0)
+            if (x, y) not in ((2000, 2000), (3000, 1000)) and (x, y, t) not in skip and (x, y) not in skip]
+
+
 def test_a_goal_picture_facing_where_no_training_picture_faced_finds_its_place_and_heading(renderer):
     """Training pictures on the arena's 500 mm grid facing the four walls, but at
     the goal's spot only 6 and 12 deg to its right (and none facing
     that way a step to either side): the first goal place is that spot, at the
     goal's heading, by the compass."""
     goal = (1500.0, 2500.0, 180.0)
-    beside = {(1500, 2000), (1500, 3000)}
-    poses = [(x, y, t) for x in range(500, 4000, 500) for y in range(500, 4000, 500) for t in (0.0, 90.0, 180.0, 270.0)
-             if (x, y) not in ((2000, 2000), (3000, 1000), goal[:2]) and not ((x, y) in beside and t == 180.0)]
+    poses = _arena_grid(skip={goal[:2], (1500, 2000, 180.0), (1500, 3000, 180.0)})
     poses += [(goal[0], goal[1], goal[2] + d) for d in (-6.0, -12.0)] + [(goal[0], goal[1], 0.0)]
-    appearances = np.stack([SETTINGS.describe(renderer.render(p)) for p in poses])
-    truth = np.array([(x, y, math.radians(t)) for x, y, t in poses])
-    n = len(poses)
-    motions = np.array([(500.0, 0.0, 0.0), (0.0, 0.0, math.pi / 2), (0.0, 0.0, -math.pi / 2)])
-    model = PoseModel(SETTINGS, MapSettings(), truth, appearances, [f"p{i}" for i in range(n)], np.arange(n),
-                      np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool), ["move", "left", "right"], motions,
-                      match_scales=(0.1, 0.7))
+    model = _grid_model(renderer, poses)
     goal_picture = Renderer(load_world("default"), 320, 240, seed=9).render(goal)
     navigator = PoseNavigator(model, rng=np.random.default_rng(0))
     navigator.set_goal_picture(goal_picture)
     x, y, theta = navigator.goal_pose
     assert math.hypot(x - goal[0], y - goal[1]) <= 100.0
     assert abs(math.degrees(wrap(theta - math.pi))) <= 4.0
+
+
+@pytest.mark.parametrize("close_compass, stops", [(0.35, True), (0.0, False)])
+def test_a_view_like_the_goal_picture_stops_the_robot_though_the_goal_place_lies_off(renderer, close_compass, stops):
+    """The goal place estimated from the training pictures lies 350 mm from where
+    the goal picture was taken (as often, measured); standing at the goal, the
+    robot's own picture matches the goal picture so well by the compass that the
+    belief need only hold the goal within 500 mm; without that rule it never stops."""
+    goal = (1500.0, 2500.0, 180.0)
+    model = _grid_model(renderer, _arena_grid())
+    goal_picture = Renderer(load_world("default"), 320, 240, seed=9).render(goal)
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0), close_compass=close_compass)
+    navigator.set_goal_picture(goal_picture)
+    navigator._aim((goal[0] + 350.0, goal[1], math.pi))  # the goal place as estimated, 350 mm behind the robot
+    here = Renderer(load_world("default"), 320, 240, seed=11).render(goal)
+    for _ in range(3):
+        navigator.observe(here, (0.0, 0.0, 0.0))
+    assert navigator.at_goal is stops

@@ -85,7 +85,8 @@ class PoseNavigator:
     ``resetting``: share of particles drawn afresh from the matches each step;
     ``arrive_mm`` / ``arrive_deg`` / ``arrive_confidence``: when a goal pose
     counts as reached (``picture_arrive_mm`` / ``picture_arrive_deg`` for a goal
-    picture, whose own match then judges the heading); ``goal_match``: how close (in same-spot scales) the
+    picture, whose own match then judges the heading; ``close_compass`` /
+    ``close_arrive_mm``: see ``at_goal``); ``goal_match``: how close (in same-spot scales) the
     picture must be to the goal picture; ``goal_hypotheses``: goal places one
     goal picture may stand for; ``goal_sharpness``: how much more PHOG is
     trusted when placing one picture alone; ``qmdp``: choose on the whole belief
@@ -104,7 +105,8 @@ class PoseNavigator:
                  qmdp: bool = False,
                  goal_value: float = 100.0, discount: float = 0.95,
                  learn: bool = True, learn_confidence: float = 0.5, use_compass: bool = True,
-                 compass_sigma: float = 0.05, goal_compass: float = 0.5) -> None:
+                 compass_sigma: float = 0.05, goal_compass: float = 0.5, close_compass: float = 0.35,
+                 close_arrive_mm: float = 500.0) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -134,6 +136,8 @@ class PoseNavigator:
         self._goal_raw: np.ndarray | None = None  # as described, for the compass
         self.learn = learn
         self.goal_compass = float(goal_compass)
+        self.close_compass = float(close_compass)
+        self.close_arrive_mm = float(close_arrive_mm)
         self.learn_confidence = float(learn_confidence)
         self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness)
         self._selectable = np.array([a not in model.enforced_actions for a in model.actions])
@@ -225,7 +229,7 @@ class PoseNavigator:
             return True
         if not (self.pictures.use_compass and self.goal_compass):
             return False
-        return float(compass(self.pictures.last_raw, self._goal_raw[None], self.model.appearance)[0][0]) <= self.goal_compass
+        return self._compass_to_goal() <= self.goal_compass
 
     @property
     def goal_states(self) -> list[int]:
@@ -293,14 +297,24 @@ class PoseNavigator:
         """The belief holds ``arrive_confidence`` of its mass within the arrival
         tolerance of the goal pose and, when the goal came as a picture, the
         current picture is within ``goal_match`` (in same-spot scales) of it: a
-        belief that jumped onto a look-alike of the goal does not stop the robot."""
+        belief that jumped onto a look-alike of the goal does not stop the robot.
+        A view the compass finds within ``close_compass`` of the goal picture
+        widens the tolerance to ``close_arrive_mm``: the goal place, estimated from
+        other pictures, often lies a few hundred mm from where the goal picture was
+        taken (measured: 25 of 80 runs gave up within 500 mm of the goal)."""
         if self._estimate is None or self.goal_pose is None:
             return False
-        if self.filter.mass_near(self.goal_pose, *self.arrive) < self.arrive_confidence:
-            return False
         if self._goal_appearance is None or self.goal_match is None or self.pictures.last_weighted is None:
-            return True
+            return self.filter.mass_near(self.goal_pose, *self.arrive) >= self.arrive_confidence
+        radius_mm = self.arrive[0]
+        if self.pictures.use_compass and self._compass_to_goal() <= self.close_compass:
+            radius_mm = max(radius_mm, self.close_arrive_mm)
+        if self.filter.mass_near(self.goal_pose, radius_mm, self.arrive[1]) < self.arrive_confidence:
+            return False
         return self._picture_matches_goal()
+
+    def _compass_to_goal(self) -> float:
+        return float(compass(self.pictures.last_raw, self._goal_raw[None], self.model.appearance)[0][0])
 
     # ------------------------------------------------------------------ acting
     def next_action(self) -> PoseChoice:
