@@ -26,7 +26,8 @@ class PictureMatcher:
     ``compass_sigma``: the compass distance that halves a goal match's weight
     (about); ``goal_sharpness``: how much more PHOG is trusted when placing one
     picture alone. ``last_weighted`` / ``last_raw`` keep the last searched
-    picture (as searched, and as described) for comparing it with the goal.
+    picture (as searched, and as described) for comparing it with the goal
+    picture (``set_goal``; ``goal_weighted`` None: no goal picture).
     """
 
     def __init__(self, model: PoseModel, matches: int = 24, use_compass: bool = True,
@@ -39,6 +40,9 @@ class PictureMatcher:
         self._goal_weighted: np.ndarray | None = None
         self.last_weighted: np.ndarray | None = None
         self.last_raw: np.ndarray | None = None
+        self.goal_weighted: np.ndarray | None = None
+        self._goal_raw: np.ndarray | None = None
+        self._compass_to_goal: float | None = None  # of the last searched picture, once asked
         self._weighted = weighted_appearances(model.appearances, model)
         self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
 
@@ -62,10 +66,28 @@ class PictureMatcher:
         weighted = weighted_appearances(appearance[None], self.model)
         self.last_weighted = weighted[0]
         self.last_raw = appearance
+        self._compass_to_goal = None
         found, distances = nearest(weighted, self._weighted, count or self.matches, reference_sq=self._weighted_sq)
         d = distances[0].astype(np.float64)
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
         return self.turned(appearance, found[0]), weights, float(d[0])
+
+    def set_goal(self, appearance: np.ndarray | None) -> None:
+        """The goal picture's appearance, as described, to compare searched pictures with (None: none)."""
+        self._goal_raw = None if appearance is None else np.asarray(appearance, dtype=np.float32)
+        self.goal_weighted = None if appearance is None else weighted_appearances(self._goal_raw[None], self.model)[0]
+        self._compass_to_goal = None
+
+    def searched_distance_to_goal(self) -> float:
+        """The last searched picture's distance to the goal picture, as searched (in same-spot scales)."""
+        return float(np.linalg.norm(self.last_weighted - self.goal_weighted))
+
+    def compass_to_goal(self) -> float:
+        """How well the last searched picture's strip agrees with the goal picture's at
+        its best shift; computed once per picture however often it is asked."""
+        if self._compass_to_goal is None:
+            self._compass_to_goal = float(compass(self.last_raw, self._goal_raw[None], self.model.appearance)[0][0])
+        return self._compass_to_goal
 
     def compass_matches(self, appearance: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
         """Poses (turned by the compass) and weights of the ``count`` training

@@ -43,8 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from brain.learning.errors import LearningError
-from brain.learning.picture_matcher import PictureMatcher, weighted_appearances
-from brain.learning.place_recognition import compass
+from brain.learning.picture_matcher import PictureMatcher
 from brain.learning.policy import choose_action
 from brain.learning.pose_belief import ParticleFilter, near, weighted_modes
 from brain.learning.pose_graph import compose, relative, wrap
@@ -132,8 +131,6 @@ class PoseNavigator:
         self._hypothesis = 0
         self._misses = 0
         self.qmdp = bool(qmdp)
-        self._goal_appearance: np.ndarray | None = None  # weighted, as searched
-        self._goal_raw: np.ndarray | None = None  # as described, for the compass
         self.learn = learn
         self.goal_compass = float(goal_compass)
         self.close_compass = float(close_compass)
@@ -190,14 +187,13 @@ class PoseNavigator:
         self._hypothesis = 0
         self._misses = 0
         goals = self._aim(self._hypotheses[0])
-        self._goal_appearance = weighted_appearances(np.asarray(appearance, dtype=np.float32)[None], self.model)[0]
-        self._goal_raw = np.asarray(appearance, dtype=np.float32)
+        self.pictures.set_goal(appearance)
         return goals
 
     def set_goal_pose(self, pose) -> list[int]:
         """Aim at a map pose (x_mm, y_mm, theta_rad); plans at once. Returns the
         planning lattice's goal states."""
-        self._goal_appearance = None  # a goal given as a pose has no picture to compare with
+        self.pictures.set_goal(None)  # a goal given as a pose has no picture to compare with
         self.arrive = self.arrive_pose
         self._hypotheses = [np.asarray(pose, dtype=np.float64)]
         self._hypothesis = 0
@@ -211,7 +207,7 @@ class PoseNavigator:
     def _next_hypothesis_if_wrong(self) -> None:
         """At the believed goal with a picture unlike the goal picture twice in a
         row: that goal place was a look-alike; aim at the next one."""
-        if self._goal_appearance is None or self.goal_match is None or len(self._hypotheses) < 2:
+        if self.pictures.goal_weighted is None or self.goal_match is None or len(self._hypotheses) < 2:
             return
         if self.filter.mass_near(self.goal_pose, *self.arrive) < self.arrive_confidence or self._picture_matches_goal():
             self._misses = 0
@@ -225,11 +221,11 @@ class PoseNavigator:
     def _picture_matches_goal(self) -> bool:
         """The last picture is close to the goal picture, as searched, or as the
         compass slides it (a view a few degrees off)."""
-        if float(np.linalg.norm(self.pictures.last_weighted - self._goal_appearance)) <= self.goal_match:
+        if self.pictures.searched_distance_to_goal() <= self.goal_match:
             return True
         if not (self.pictures.use_compass and self.goal_compass):
             return False
-        return self._compass_to_goal() <= self.goal_compass
+        return self.pictures.compass_to_goal() <= self.goal_compass
 
     @property
     def goal_states(self) -> list[int]:
@@ -304,17 +300,14 @@ class PoseNavigator:
         taken (measured: 25 of 80 runs gave up within 500 mm of the goal)."""
         if self._estimate is None or self.goal_pose is None:
             return False
-        if self._goal_appearance is None or self.goal_match is None or self.pictures.last_weighted is None:
+        if self.pictures.goal_weighted is None or self.goal_match is None or self.pictures.last_weighted is None:
             return self.filter.mass_near(self.goal_pose, *self.arrive) >= self.arrive_confidence
         radius_mm = self.arrive[0]
-        if self.pictures.use_compass and self._compass_to_goal() <= self.close_compass:
+        if self.pictures.use_compass and self.pictures.compass_to_goal() <= self.close_compass:
             radius_mm = max(radius_mm, self.close_arrive_mm)
         if self.filter.mass_near(self.goal_pose, radius_mm, self.arrive[1]) < self.arrive_confidence:
             return False
         return self._picture_matches_goal()
-
-    def _compass_to_goal(self) -> float:
-        return float(compass(self.pictures.last_raw, self._goal_raw[None], self.model.appearance)[0][0])
 
     # ------------------------------------------------------------------ acting
     def next_action(self) -> PoseChoice:
