@@ -3,27 +3,19 @@ only, every world of a run measured beside the default one (no timing asserted).
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from dataclasses import replace
-from pathlib import Path
 
 import pytest
 
 from sim.motion import NO_NOISE, SimBody
 from sim.world import load_world
-
-SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "bench_sim.py"
+from tests.scripts import loaded_script
 
 
 @pytest.fixture(scope="module")
 def bench_sim():
-    spec = importlib.util.spec_from_file_location("bench_sim", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bench_sim"] = module
-    spec.loader.exec_module(module)
-    yield module
-    sys.modules.pop("bench_sim", None)
+    with loaded_script("bench_sim") as module:
+        yield module
 
 
 def test_the_tour_stands_only_where_the_robot_can(bench_sim):

@@ -3,8 +3,6 @@ spaced), its session, transition and memory log checks, and a short soak."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,20 +11,13 @@ import pytest
 from memory.dataset import Record
 from memory.log import MemoryLog
 from memory.store import Entry
-
-SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "bench_soak.py"
+from tests.scripts import loaded_script
 
 
 @pytest.fixture(scope="module")
 def soak_script():
-    sys.path.insert(0, str(SCRIPT.parent))  # as when run: its own folder first, for soak_faults and soak_checks
-    spec = importlib.util.spec_from_file_location("bench_soak", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bench_soak"] = module
-    spec.loader.exec_module(module)
-    yield module
-    sys.modules.pop("bench_soak", None)
-    sys.path.remove(str(SCRIPT.parent))
+    with loaded_script("bench_soak") as module:  # it imports its siblings soak_faults and soak_checks
+        yield module
 
 
 def test_the_plan_is_seeded_spaced_and_has_every_kind(soak_script):

@@ -3,25 +3,18 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
 
-SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "fuzz_receiver.py"
+from tests.scripts import loaded_script
 
 
 @pytest.fixture(scope="module")
 def fuzz_script():
-    spec = importlib.util.spec_from_file_location("fuzz_receiver", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["fuzz_receiver"] = module
-    spec.loader.exec_module(module)
-    yield module
-    sys.modules.pop("fuzz_receiver", None)
+    with loaded_script("fuzz_receiver") as module:
+        yield module
 
 
 def test_ten_thousand_streams_crash_nothing_and_lose_no_clean_packet(fuzz_script):
