@@ -49,6 +49,8 @@ class FrontierMap:
         self.blocked: dict[tuple[Pose, str], int] = {}  # (lattice pose, action) -> the picture's number
         self.pictures = 0
         self.seen_ever: set[Pose] = set()
+        self._here: Pose | None = None  # the lattice pose of the last picture
+        self._arrived = 0  # the number of the first picture at ``_here`` in the present stay
 
     # -- where the robot is ---------------------------------------------------------
     def _local(self, odom_pose: Sequence[float]) -> tuple[float, float, float]:
@@ -70,6 +72,9 @@ class FrontierMap:
         and half a turn of it is photographed now. Returns how many of them had not
         been photographed recently."""
         self.pictures += 1
+        here = self.lattice_pose(odom_pose)
+        if here != self._here:
+            self._here, self._arrived = here, self.pictures
         i, j, h = self._local(odom_pose)
         keys = {self.lattice_pose(odom_pose)}  # the nearest, however far off the lattice the robot stands
         for ci in {math.floor(i), math.ceil(i)}:
@@ -97,6 +102,17 @@ class FrontierMap:
         return (i + round(forward * math.cos(angle)), j + round(forward * math.sin(angle)),
                 (h + turn) % self.headings)
 
+    def _blocked_from(self, pose: Pose, name: str, start: Pose, allowed: Sequence[str]) -> bool:
+        """Whether a plan may not take ``name`` from ``pose``. From where the robot
+        stands, only the sonar's present judgement (``allowed``) and what ended
+        blocked since it came to this lattice pose count: a block remembered from an
+        earlier stay was met somewhere else in the cell (half a step off, a few
+        degrees turned), and honouring it can leave no way out of the cell at all."""
+        number = self.blocked.get((pose, name))
+        if pose == start:
+            return name not in allowed or (number is not None and number >= self._arrived)
+        return self._recent(number)
+
     def plan(self, odom_pose: Sequence[float], allowed: Sequence[str]) -> tuple[str, Pose] | None:
         """(first action, goal pose) of a shortest path to the nearest lattice pose
         not photographed recently; ``allowed``: the actions the first step may take
@@ -110,7 +126,7 @@ class FrontierMap:
             if pose != start and not self._recent(self.photographed.get(pose)):
                 return first_of[pose], pose
             for name in self.moves:
-                if pose == start and name not in allowed or self._recent(self.blocked.get((pose, name))):
+                if self._blocked_from(pose, name, start, allowed):
                     continue
                 nxt = self.after(pose, name)
                 if nxt not in first_of:
