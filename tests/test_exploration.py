@@ -128,6 +128,25 @@ def test_the_frontier_map_plans_towards_what_it_has_not_photographed():
     assert lattice.plan((0.0, 0.0, 180.0), ["right"])[0] == "right"
 
 
+def test_blocks_from_an_earlier_stay_in_the_cell_do_not_trap_the_plan():
+    """Every action was blocked once at the lattice pose, standing at the cell's far
+    edge; back in the cell later, 200 mm further back, the sonar finds all clear:
+    the plan leaves the cell (it used to find no way out and fall back to random).
+    A block met in the present stay still counts."""
+    steps = ActionSet.thesis().steps
+    lattice = FrontierMap(steps, 500.0, 90.0)
+    lattice.saw((200.0, 0.0, 0.0))
+    for name in steps:
+        lattice.block((200.0, 0.0, 0.0), name)
+    lattice.saw((-500.0, 0.0, 0.0))
+    lattice.saw((0.0, 0.0, 0.0))
+    planned = lattice.plan((0.0, 0.0, 0.0), list(steps))
+    assert planned is not None and planned[0] in steps
+    lattice.block((0.0, 0.0, 0.0), planned[0])
+    again = lattice.plan((0.0, 0.0, 0.0), list(steps))
+    assert again is not None and again[0] != planned[0]
+
+
 def test_coverage_counts_the_reachable_lattice_and_when_it_was_photographed():
     world = load_world("default")
     body = SimBody(world, noise=NO_NOISE)
