@@ -68,6 +68,7 @@ class Explore(Behaviour):
         self._start_pose = None  # odometry when the present request was chosen
         self.random_fallbacks = 0  # frontier choices made at random: nothing unphotographed in reach
         self.first_fallback_at: int | None = None  # actions when nothing unphotographed was first out of reach
+        self.covered_at: int | None = None  # actions when nothing never photographed was first out of reach
 
     # -- reading the robot ---------------------------------------------------------
     def _latest(self, name: str):
@@ -107,7 +108,12 @@ class Explore(Behaviour):
             if name not in clear:
                 self.map.block(pose, name)
         allowed = clear or self.actions.names
+        covered = self.map.covered_at
         planned = self.map.plan(pose, allowed)
+        if covered is None and self.map.covered_at is not None:
+            log.info("exploration: every lattice pose in reach photographed at least once (by odometry) after %d "
+                     "actions (%d lattice poses)", self.done_steps, len(self.map.seen_ever))
+            self.covered_at = self.done_steps
         if planned is not None:
             return planned[0]
         if self.first_fallback_at is None:
@@ -167,4 +173,5 @@ class Explore(Behaviour):
             summary["lattice_poses_photographed"] = len(self.map.seen_ever)
             summary["random_fallbacks"] = self.random_fallbacks
             summary["first_fallback_at"] = self.first_fallback_at
+            summary["covered_at"] = self.covered_at
         return summary

@@ -6,8 +6,13 @@ heading per turn), a lattice pose counts as photographed once a picture was take
 within half a step and half a turn of it (by odometry), and an action that ended
 blocked from a lattice pose is not planned from there again. Each choice is the
 first action of a shortest path (breadth-first over the actions' nominal motions)
-to the nearest lattice pose photographed the fewest times, so the robot first
-goes where it has never looked, then evens out what it has.
+to the nearest lattice pose never photographed, else to the nearest not
+photographed recently: the robot first goes where it has never looked, then evens
+out what it has. Never photographed poses lie beyond every wall too (the map does
+not know walls), so a goal chosen again and again without being photographed is
+given up; the first plan that finds no never photographed goal in reach is the
+explorer's own word that it has covered what it can reach
+(``FrontierMap.covered_at``).
 
 Nothing here reads the simulator's truth, and nothing is specific to one world:
 walls are learnt by bumping (and avoided by the sonar sweep test of
@@ -29,19 +34,22 @@ class FrontierMap:
 
     def __init__(self, steps: Mapping[str, tuple[float, float]], step_mm: float, turn_deg: float,
                  origin: Sequence[float] = (0.0, 0.0, 0.0), memory_pictures: int = 400,
-                 max_search: int = 5_000) -> None:
+                 max_search: int = 5_000, give_up_after: int = 8) -> None:
         """``steps``: action name -> (distance_mm, rotation_deg), the actions' nominal
         motions; ``origin``: the odometry pose (x_mm, y_mm, theta_deg) of lattice
         pose (0, 0, 0); ``memory_pictures``: how long a photograph or a block
         counts (odometry's heading drifts a few degrees a turn, so an old
         photograph's lattice pose is no longer where the robot stood);
-        ``max_search``: lattice poses a plan looks at, at most."""
+        ``max_search``: lattice poses a plan looks at, at most; ``give_up_after``:
+        how many choices of one goal pose, without photographing it, before it is
+        given up."""
         self.step_mm = float(step_mm)
         self.turn_deg = float(turn_deg)
         self.headings = max(1, round(360.0 / self.turn_deg))
         self.origin = tuple(float(v) for v in origin)
         self.memory_pictures = memory_pictures
         self.max_search = max_search
+        self.give_up_after = give_up_after
         self.moves: dict[str, tuple[int, int]] = {}  # name -> (cells forward, headings ccw)
         for name, (distance, rotation) in steps.items():
             self.moves[name] = (round(distance / self.step_mm), round(rotation / self.turn_deg))
@@ -49,6 +57,8 @@ class FrontierMap:
         self.blocked: dict[tuple[Pose, str], int] = {}  # (lattice pose, action) -> the picture's number
         self.pictures = 0
         self.seen_ever: set[Pose] = set()
+        self.goal_tries: dict[Pose, int] = {}  # lattice pose -> times chosen as the goal since last photographed
+        self.covered_at: int | None = None  # pictures when a plan first found nothing never photographed in reach
         self._here: Pose | None = None  # the lattice pose of the last picture
         self._arrived = 0  # the number of the first picture at ``_here`` in the present stay
 
@@ -86,6 +96,7 @@ class FrontierMap:
         for key in keys:
             new += not self._recent(self.photographed.get(key))
             self.photographed[key] = self.pictures
+            self.goal_tries.pop(key, None)
             self.seen_ever.add(key)
         return new
 
@@ -115,16 +126,22 @@ class FrontierMap:
 
     def plan(self, odom_pose: Sequence[float], allowed: Sequence[str]) -> tuple[str, Pose] | None:
         """(first action, goal pose) of a shortest path to the nearest lattice pose
-        not photographed recently; ``allowed``: the actions the first step may take
-        (the rest of the path may use any not blocked). None when no such pose is
-        within reach."""
+        never photographed, else to the nearest not photographed recently;
+        ``allowed``: the actions the first step may take (the rest of the path may
+        use any not blocked). A pose chosen ``give_up_after`` times and still not
+        photographed is no goal any more (behind a wall, most likely: walls are only
+        learnt by bumping). None when no goal is within reach."""
         start = self.lattice_pose(odom_pose)
         first_of: dict[Pose, str | None] = {start: None}
         queue = deque([start])
+        stale: Pose | None = None
         while queue and len(first_of) < self.max_search:
             pose = queue.popleft()
-            if pose != start and not self._recent(self.photographed.get(pose)):
-                return first_of[pose], pose
+            if pose != start and self.goal_tries.get(pose, 0) < self.give_up_after:
+                if pose not in self.seen_ever:
+                    return self._chosen(first_of[pose], pose)
+                if stale is None and not self._recent(self.photographed.get(pose)):
+                    stale = pose
             for name in self.moves:
                 if self._blocked_from(pose, name, start, allowed):
                     continue
@@ -132,4 +149,10 @@ class FrontierMap:
                 if nxt not in first_of:
                     first_of[nxt] = first_of[pose] or name
                     queue.append(nxt)
-        return None
+        if self.covered_at is None:
+            self.covered_at = self.pictures
+        return None if stale is None else self._chosen(first_of[stale], stale)
+
+    def _chosen(self, action: str, goal: Pose) -> tuple[str, Pose]:
+        self.goal_tries[goal] = self.goal_tries.get(goal, 0) + 1
+        return action, goal

@@ -172,6 +172,21 @@ def test_blocks_from_an_earlier_stay_in_the_cell_do_not_trap_the_plan():
     assert again is not None and again[0] != planned[0]
 
 
+def test_the_frontier_map_goes_where_it_never_looked_before_what_it_forgot():
+    """Ahead lies a pose photographed long ago (forgotten), and beyond it one never
+    photographed: the plan aims past the forgotten one (the nearest forgotten pose
+    kept a robot circling one big room). A goal chosen ``give_up_after`` times and
+    still not photographed is given up for the next."""
+    steps = ActionSet.thesis().steps
+    lattice = FrontierMap(steps, 500.0, 90.0, memory_pictures=4, give_up_after=3)
+    for pose in [(500.0, 0.0, 0.0), (0.0, 0.0, -90.0), (0.0, 0.0, 90.0), (0.0, 0.0, 180.0), (0.0, 0.0, 0.0)]:
+        lattice.saw(pose)
+    goals = [lattice.plan((0.0, 0.0, 0.0), list(steps)) for _ in range(4)]
+    assert goals[0] == ("move", (2, 0, 0)) and goals[1] == goals[2] == goals[0]
+    assert goals[3][1] != (2, 0, 0) and goals[3][1] not in lattice.seen_ever
+    assert lattice.covered_at is None
+
+
 def test_coverage_counts_the_reachable_lattice_and_when_it_was_photographed():
     world = load_world("default")
     body = SimBody(world, noise=NO_NOISE)
