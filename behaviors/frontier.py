@@ -10,8 +10,9 @@ to the nearest lattice pose never photographed, else to the nearest not
 photographed recently: the robot first goes where it has never looked, then evens
 out what it has. Never photographed poses lie beyond every wall too (the map does
 not know walls), so a goal chosen again and again without being photographed is
-given up; the first plan that finds no never photographed goal in reach is the
-explorer's own word that it has covered what it can reach
+given up; the first plan that searched all the map holds reachable (at least as
+many poses as were ever photographed) and found no never photographed goal is
+the explorer's own word that it has covered what it can reach
 (``FrontierMap.covered_at``).
 
 Nothing here reads the simulator's truth, and nothing is specific to one world:
@@ -58,7 +59,7 @@ class FrontierMap:
         self.pictures = 0
         self.seen_ever: set[Pose] = set()
         self.goal_tries: dict[Pose, int] = {}  # lattice pose -> times chosen as the goal since last photographed
-        self.covered_at: int | None = None  # pictures when a plan first found nothing never photographed in reach
+        self.covered_at: int | None = None  # pictures when a whole search first found nothing never photographed
         self._here: Pose | None = None  # the lattice pose of the last picture
         self._arrived = 0  # the number of the first picture at ``_here`` in the present stay
 
@@ -149,8 +150,8 @@ class FrontierMap:
                 if nxt not in first_of:
                     first_of[nxt] = first_of[pose] or name
                     queue.append(nxt)
-        if self.covered_at is None:
-            self.covered_at = self.pictures
+        if self.covered_at is None and not queue and len(first_of) >= len(self.seen_ever):
+            self.covered_at = self.pictures  # every way out is known blocked: not merely boxed in where it stands
         return None if stale is None else self._chosen(first_of[stale], stale)
 
     def _chosen(self, action: str, goal: Pose) -> tuple[str, Pose]:

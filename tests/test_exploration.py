@@ -187,6 +187,21 @@ def test_the_frontier_map_goes_where_it_never_looked_before_what_it_forgot():
     assert lattice.covered_at is None
 
 
+def test_the_frontier_map_says_it_has_covered_only_when_every_way_out_is_known_blocked():
+    steps = ActionSet.thesis().steps
+    boxed = FrontierMap(steps, 500.0, 90.0)
+    for pose in [(500.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 90.0), (0.0, 0.0, 180.0), (0.0, 0.0, -90.0)]:
+        boxed.saw(pose)
+    assert boxed.plan((0.0, 0.0, -90.0), []) is None  # the sonar finds nothing clear here: no claim
+    assert boxed.covered_at is None
+    room = FrontierMap(steps, 500.0, 90.0)  # one cell, walls all round, learnt by bumping
+    for heading in (0.0, 90.0, 180.0, -90.0):
+        room.saw((0.0, 0.0, heading))
+        room.block((0.0, 0.0, heading), "move")
+    assert room.plan((0.0, 0.0, -90.0), ["left", "right"]) is None
+    assert room.covered_at == 4
+
+
 def test_coverage_counts_the_reachable_lattice_and_when_it_was_photographed():
     world = load_world("default")
     body = SimBody(world, noise=NO_NOISE)
