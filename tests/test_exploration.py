@@ -153,6 +153,55 @@ def test_the_frontier_map_plans_towards_what_it_has_not_photographed():
     assert lattice.plan((0.0, 0.0, 180.0), ["right"])[0] == "right"
 
 
+def test_blocks_from_an_earlier_stay_in_the_cell_do_not_trap_the_plan():
+    """Every action was blocked once at the lattice pose, standing at the cell's far
+    edge; back in the cell later, 200 mm further back, the sonar finds all clear:
+    the plan leaves the cell (it used to find no way out and fall back to random).
+    A block met in the present stay still counts."""
+    steps = ActionSet.thesis().steps
+    lattice = FrontierMap(steps, 500.0, 90.0)
+    lattice.saw((200.0, 0.0, 0.0))
+    for name in steps:
+        lattice.block((200.0, 0.0, 0.0), name)
+    lattice.saw((-500.0, 0.0, 0.0))
+    lattice.saw((0.0, 0.0, 0.0))
+    planned = lattice.plan((0.0, 0.0, 0.0), list(steps))
+    assert planned is not None and planned[0] in steps
+    lattice.block((0.0, 0.0, 0.0), planned[0])
+    again = lattice.plan((0.0, 0.0, 0.0), list(steps))
+    assert again is not None and again[0] != planned[0]
+
+
+def test_the_frontier_map_goes_where_it_never_looked_before_what_it_forgot():
+    """Ahead lies a pose photographed long ago (forgotten), and beyond it one never
+    photographed: the plan aims past the forgotten one (the nearest forgotten pose
+    kept a robot circling one big room). A goal chosen ``give_up_after`` times and
+    still not photographed is given up for the next."""
+    steps = ActionSet.thesis().steps
+    lattice = FrontierMap(steps, 500.0, 90.0, memory_pictures=4, give_up_after=3)
+    for pose in [(500.0, 0.0, 0.0), (0.0, 0.0, -90.0), (0.0, 0.0, 90.0), (0.0, 0.0, 180.0), (0.0, 0.0, 0.0)]:
+        lattice.saw(pose)
+    goals = [lattice.plan((0.0, 0.0, 0.0), list(steps)) for _ in range(4)]
+    assert goals[0] == ("move", (2, 0, 0)) and goals[1] == goals[2] == goals[0]
+    assert goals[3][1] != (2, 0, 0) and goals[3][1] not in lattice.seen_ever
+    assert lattice.covered_at is None
+
+
+def test_the_frontier_map_says_it_has_covered_only_when_every_way_out_is_known_blocked():
+    steps = ActionSet.thesis().steps
+    boxed = FrontierMap(steps, 500.0, 90.0)
+    for pose in [(500.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 90.0), (0.0, 0.0, 180.0), (0.0, 0.0, -90.0)]:
+        boxed.saw(pose)
+    assert boxed.plan((0.0, 0.0, -90.0), []) is None  # the sonar finds nothing clear here: no claim
+    assert boxed.covered_at is None
+    room = FrontierMap(steps, 500.0, 90.0)  # one cell, walls all round, learnt by bumping
+    for heading in (0.0, 90.0, 180.0, -90.0):
+        room.saw((0.0, 0.0, heading))
+        room.block((0.0, 0.0, heading), "move")
+    assert room.plan((0.0, 0.0, -90.0), ["left", "right"]) is None
+    assert room.covered_at == 4
+
+
 def test_coverage_counts_the_reachable_lattice_and_when_it_was_photographed():
     world = load_world("default")
     body = SimBody(world, noise=NO_NOISE)
