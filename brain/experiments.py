@@ -172,9 +172,13 @@ def _navigate(config: BrainConfig, out: Path, steps: int, runs: int, methods: li
                                         config.training.step_mm, config.training.turn_deg, body=session.arena.body)
             shortest[(start, goal)] = None if path is None else len(path)
 
+        # Every (start, run) its own seed, the same for every method: they meet the same world.
+        start_index = {(sc, start): k for k, (sc, start, _g) in enumerate(scenario_runs(world))}
         with console.progress("navigating", len(plan)) as advance:
-            for index, (scenario, start, goal, nav_method, run) in enumerate(plan):
-                def factory(planner=nav_method, run_seed=seed * 1000 + index):
+            for scenario, start, goal, nav_method, run in plan:
+                run_seed = [seed, start_index[(scenario, start)], run]
+
+                def factory(planner=nav_method, run_seed=run_seed):
                     rng = np.random.default_rng(run_seed)
                     if planner in ("pose-map", "oracle"):
                         pose_config = config.with_overrides(navigation={"navigator": "pose-map"})
@@ -188,7 +192,7 @@ def _navigate(config: BrainConfig, out: Path, steps: int, runs: int, methods: li
                 tracked = inverse(w2m) if (w2m is not None and nav_method == "pose-map") else None
                 run_began = time.perf_counter()
                 results.append(navigate_once(session, factory, scenario, start, goal, nav_method, run,
-                                             goal_tolerance, tracked))
+                                             goal_tolerance, tracked, run_seed=run_seed))
                 wall_s[nav_method] = wall_s.get(nav_method, 0.0) + time.perf_counter() - run_began
                 advance(1, f"{scenario} {start} {nav_method} run {run + 1}")
     timings["navigate_s"] = time.perf_counter() - began

@@ -53,12 +53,18 @@ def pose_error(pose, goal) -> tuple[float, float]:
 
 
 def navigate_once(session: RobotSession, navigator_factory, scenario: str, start: str, goal: str,
-                  method: str, run: int, goal_tolerance: float = 0.0, map_to_world=None) -> RunResult:
+                  method: str, run: int, goal_tolerance: float = 0.0, map_to_world=None,
+                  run_seed=None) -> RunResult:
     """One run: the robot is put at ``start``, shown a picture taken at ``goal``, and
     navigates with a fresh navigator from ``navigator_factory()``. With
     ``map_to_world`` (a pose navigator's map frame in the world), every belief is
-    checked against the truth."""
+    checked against the truth. With ``run_seed`` the simulator's noise and people
+    start anew from it (``SimulatedArena.begin_run``): methods given the same
+    ``run_seed`` meet the same world, whatever ran before."""
     arena = session.arena
+    if run_seed is not None:
+        _wait_for_the_whole_second(session.clock)
+        arena.begin_run(run_seed)
     places = arena.world.places
     goal_pose = (places[goal].x_mm, places[goal].y_mm, places[goal].theta_deg)
     start_pose = (places[start].x_mm, places[start].y_mm, places[start].theta_deg)
@@ -91,6 +97,13 @@ def navigate_once(session: RobotSession, navigator_factory, scenario: str, start
                      error_mm <= AT_GOAL_MM and error_deg <= AT_GOAL_DEG, behaviour.actions_taken,
                      behaviour.elapsed_s, behaviour.reason, error_mm, trail,
                      list(getattr(tracked, "localized", [])), goal_error)
+
+
+def _wait_for_the_whole_second(clock) -> None:
+    """Start on a whole second of the clock, where the 10 ms physics steps, the
+    100 ms SIP cycle and the camera's frames line up the same way for every run."""
+    with clock.participant():
+        clock.sleep(math.ceil(clock.now()) - clock.now())
 
 
 def scenario_runs(world) -> list[tuple[str, str, str]]:

@@ -13,7 +13,7 @@ import logging
 import os
 import threading
 from concurrent.futures import Future
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -55,6 +55,7 @@ class SimulatedArena:
     body: object
     renderer: object
     robot_name: str
+    cameras: list = field(default_factory=list)  # the simulated cameras opened on this arena
 
     @classmethod
     def build(cls, world_name: str, start: str, seed: int, clock: Clock, robot_name: str,
@@ -74,11 +75,21 @@ class SimulatedArena:
     def camera(self, clock: Clock, seed: int) -> Camera:
         from sensors.simcamera import SimulatedCamera
 
-        return SimulatedCamera(self.renderer, self.body, clock, seed=seed)
+        camera = SimulatedCamera(self.renderer, self.body, clock, seed=seed)
+        self.cameras.append(camera)
+        return camera
 
     def place_robot(self, pose) -> None:
-        """The experimenter's hand: put the robot down at a pose (a new run)."""
+        """The experimenter's hand: put the robot down at a pose."""
         self.body.place_at(pose)
+
+    def begin_run(self, seed) -> None:
+        """A trial of its own: the body's motion and sonar noise, the camera's
+        noise and the people's walks start anew from ``seed``, so what one run
+        meets does not depend on the runs before it."""
+        self.body.begin_run(seed)
+        for camera in self.cameras:
+            camera.begin_run(seed)
 
     def close(self) -> None:
         unregister_fake_robot(self.robot_name)

@@ -8,7 +8,8 @@ Three implementations share one small interface:
   participant is waiting on the clock. Participants take turns: one runs at a
   time, and the next is the first by registration rank whose wait is over (its
   predicate holds or its deadline came), so the order of events within one
-  instant is the same on every run, on any machine and under any load. The
+  instant is the same on every run, on any machine and under any load (deadlines
+  fall on whole microseconds, so float rounding cannot reorder an instant). The
   simulator therefore runs as fast as one core allows, the same way every time,
   and a 100 ms SIP cycle costs no real sleeping.
 * ``ManualClock``: a ``VirtualClock`` whose time moves only when a test calls
@@ -110,6 +111,17 @@ class _Participant:
         self.result: bool | None = True
 
 
+TICKS_PER_S = 1_000_000  # a virtual deadline's resolution: 1 us
+
+
+def _on_tick(t_s: float) -> float:
+    """``t_s`` moved up to the next whole microsecond (within float error). Two
+    deadlines meant for the same instant, summed along different paths (15.8 as
+    15.799999999999974 or 15.800000000000225), become the same number, so which
+    comes first goes by rank, not by rounding."""
+    return math.ceil(t_s * TICKS_PER_S - 1e-3) / TICKS_PER_S if math.isfinite(t_s) else t_s
+
+
 def _always() -> bool:
     return True
 
@@ -143,7 +155,7 @@ class VirtualClock:
     def wait_for(self, predicate: Callable[[], bool], timeout: float | None) -> bool:
         me = threading.get_ident()
         with self._lock:
-            deadline = math.inf if timeout is None else self._now + timeout
+            deadline = math.inf if timeout is None else _on_tick(self._now + timeout)
             if predicate():
                 return True
             if self._now >= deadline:

@@ -2,7 +2,8 @@
 
 The fake robot's world (``sim``'s SimBody) knows the true pose; the brain only ever
 sees the pictures. ``read()`` renders at the clock's current time, so people in the
-world walk on in simulated time and the timestamps match the rest of the process.
+world walk on in simulated time (the body world's ``people_time_s`` where it has
+one) and the timestamps match the rest of the process.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ class SimulatedCamera:
         self._renderer = renderer
         self._body = body_world
         self._clock = clock
-        self._seed = int(seed) & 0xFFFFFFFF
+        self._seed = [int(seed) & 0xFFFFFFFF]
         self._frames = 0
         self._period_s = frame_period_s
         self._next_frame_s: float | None = None
@@ -58,14 +59,24 @@ class SimulatedCamera:
         if len(pose) != 3 or not all(math.isfinite(v) for v in pose):
             raise CameraError(f"simulated camera: the body world's true pose {pose!r} is not (x_mm, y_mm, theta_deg)")
         stamp = self._clock.now()
-        frame = self._frames
-        self._frames += 1
+        world_t_s = float(getattr(self._body, "people_time_s", stamp))
+        with self._lock:
+            noise_seed = [*self._seed, self._frames]
+            self._frames += 1
 
         def render() -> np.ndarray:
             with self._lock:  # one renderer, its scratch buffers shared
-                return self._renderer.render(pose, stamp, speed, rng=np.random.default_rng([self._seed, frame]))
+                return self._renderer.render(pose, world_t_s, speed, rng=np.random.default_rng(noise_seed))
 
         return stamp, Deferred(render)
+
+    def begin_run(self, seed) -> None:
+        """Start the noise sequence anew from ``seed`` (an int or a list of ints):
+        frame ``k`` from now on gets its noise from ``(seed..., k)``."""
+        words = [seed] if isinstance(seed, int) else list(seed)
+        with self._lock:
+            self._seed = [int(w) & 0xFFFFFFFF for w in words]
+            self._frames = 0
 
     def close(self) -> None:
         self._closed = True

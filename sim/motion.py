@@ -67,11 +67,12 @@ class SimBody:
         self.noise = noise
         self.sonar = sonar
         self.footprint = footprint
-        self._rng = np.random.default_rng(seed)
+        self._motion_rng, self._sonar_rng = _noise_streams(seed)
         self._lock = threading.Lock()
         self._pose = self._start_pose(start)
         self._clock = clock
         self._time_s = 0.0
+        self._people_origin_s = 0.0  # [s] of time_s when the people set out on their walks
         self._motion_kind: tuple[str, int] | None = None  # ("drive"|"turn", sign) of the motion under way
         self._motion_left = 0.0  # [mm] or [rad] before this motion's slip is drawn anew
         self._distance_factor = 1.0
@@ -112,7 +113,7 @@ class SimBody:
 
     @property
     def time_s(self) -> float:
-        """Simulated time [s]: where the people are."""
+        """Simulated time [s]: the clock's, or the one set by hand."""
         return self._clock.now() if self._clock is not None else self._time_s
 
     @time_s.setter
@@ -120,6 +121,21 @@ class SimBody:
         if self._clock is not None:
             raise SimError("this SimBody follows its clock; set the time on the clock, not on the body")
         self._time_s = float(t_s)
+
+    @property
+    def people_time_s(self) -> float:
+        """[s] since the people set out on their walks (``begin_run`` sends them
+        back to their starts)."""
+        return self.time_s - self._people_origin_s
+
+    def begin_run(self, seed) -> None:
+        """A new trial that owes nothing to the ones before: the motion and sonar
+        noise drawn anew from ``seed`` (an int or a list of ints), the people back
+        at their starts. The truth log's clock runs on."""
+        with self._lock:
+            self._motion_rng, self._sonar_rng = _noise_streams(seed)
+            self._motion_kind = None
+            self._people_origin_s = self.time_s
 
     def place_at(self, pose: Sequence[float]) -> None:
         """Put the robot down somewhere (a new episode): no noise, no log gap."""
@@ -175,7 +191,7 @@ class SimBody:
             self._echo_cache[key] = (pose, nearest)
         sonar = self.sonar
         with self._lock:
-            noise = self._rng.normal(0.0, sonar.range_sigma_mm, len(nearest)) if sonar.range_sigma_mm else 0.0
+            noise = self._sonar_rng.normal(0.0, sonar.range_sigma_mm, len(nearest)) if sonar.range_sigma_mm else 0.0
         top = sonar.max_range_mm
         noises = noise.tolist() if sonar.range_sigma_mm else [0.0] * len(nearest)
         # a few beams: plain floats beat numpy's per-call cost here (same values as np.clip)
@@ -200,14 +216,14 @@ class SimBody:
         walls = self._static_echo_rays
         if self._people_echo:
             walls = PreparedSegments(np.vstack([self._static_echoing,
-                                                self._people_segments(self.time_s, self.sonar.height_mm)]))
+                                                self._people_segments(self.people_time_s, self.sonar.height_mm)]))
         hits = walls.ray_distances(ox, oy, np.cos(angles)[:, None], np.sin(angles)[:, None], self.sonar.max_range_mm)
         return hits.reshape(len(bx), per_beam).min(axis=1)
 
     def sonar_rays(self, sonar_poses: Sequence[tuple[float, float, float]]) -> list[tuple[tuple[float, float], tuple[float, float]]]:
         """Noise-free (from, to) world points [mm] of each sonar's central ray up to
         its echo, for drawing maps."""
-        pose, t_s = self.true_pose, self.time_s
+        pose, t_s = self.true_pose, self.people_time_s
         sonars = np.asarray(sonar_poses, dtype=float).reshape(-1, 3)
         origins = transform_points(sonars[:, :2], pose)
         headings = np.radians(pose[2] + sonars[:, 2])
@@ -219,7 +235,7 @@ class SimBody:
     # -- collisions ----------------------------------------------------------------
     def collides(self, pose: Sequence[float], t_s: float | None = None) -> bool:
         """Whether the footprint at ``pose`` touches a wall, obstacle or person."""
-        t_s = self.time_s if t_s is None else t_s
+        t_s = self.people_time_s if t_s is None else t_s
         polygon = self.footprint.polygon(pose)
         if self._hits_static(polygon):
             return True
@@ -263,7 +279,7 @@ class SimBody:
         here = self.footprint.polygon(before)
         return any(
             convex_polygons_overlap(polygon, p) and not convex_polygons_overlap(here, p)
-            for p in self._people_polygons(self.time_s)
+            for p in self._people_polygons(self.people_time_s)
         )
 
     def _inside_free_circle(self, pose: Sequence[float]) -> bool:
@@ -303,10 +319,10 @@ class SimBody:
             return
         self._motion_kind = kind
         self._motion_left = (n.correlation_mm if kind[0] == "drive" else math.radians(n.correlation_deg)) - amount
-        self._distance_factor = 1.0 + (self._rng.normal(0.0, n.distance_slip_sigma) if n.distance_slip_sigma else 0.0)
-        drift = self._rng.normal(0.0, n.heading_slip_deg_per_m) if n.heading_slip_deg_per_m else 0.0
+        self._distance_factor = 1.0 + (self._motion_rng.normal(0.0, n.distance_slip_sigma) if n.distance_slip_sigma else 0.0)
+        drift = self._motion_rng.normal(0.0, n.heading_slip_deg_per_m) if n.heading_slip_deg_per_m else 0.0
         self._heading_drift_rad_per_mm = math.radians(drift) / 1000.0 if kind[0] == "drive" else 0.0
-        self._rotation_factor = 1.0 + (self._rng.normal(0.0, n.rotation_slip_sigma) if n.rotation_slip_sigma else 0.0)
+        self._rotation_factor = 1.0 + (self._motion_rng.normal(0.0, n.rotation_slip_sigma) if n.rotation_slip_sigma else 0.0)
 
     def _start_pose(self, start: str | Sequence[float] | None) -> tuple[float, float, float]:
         if start is None:
@@ -326,6 +342,13 @@ class SimBody:
             with self._lock:
                 x, y, theta = self._pose
                 self.truth_log.append((t_s, x, y, theta))
+
+
+def _noise_streams(seed) -> tuple[np.random.Generator, np.random.Generator]:
+    """(motion, sonar) generators from one seed: the sonar fires on its own clock,
+    so its draws must not shift the slip the next motion gets."""
+    motion, sonar = np.random.SeedSequence(seed).spawn(2)
+    return np.random.default_rng(motion), np.random.default_rng(sonar)
 
 
 def _normalised(pose: Sequence[float]) -> tuple[float, float, float]:

@@ -38,9 +38,18 @@ def test_benchmark_navigation_end_to_end(tmp_path):
     # the processed model again, without training or processing
     again = CliRunner().invoke(benchmark, [
         "navigation", "--config", str(config), "--runs", "1", "--out", str(tmp_path / "again"),
-        "--model", str(out / "model"), "--planner", "random", "--planner", "oracle",
+        "--model", str(out / "model"), "--planner", "random", "--planner", "oracle", "--planner", "pose-map",
     ], catch_exceptions=False)
     assert again.exit_code == 0, again.output
     assert "trained:" not in again.output and "processed:" not in again.output
     rerun = json.loads((tmp_path / "again" / "results.json").read_text())
-    assert rerun["model"] == str(out / "model") and len(rerun["runs"]) == 8
+    assert rerun["model"] == str(out / "model") and len(rerun["runs"]) == 12
+
+    # every (start, run) has its own seeded world: a method's runs do not depend on
+    # which methods ran before it (here in another order, without value iteration)
+    def runs_of(results, method):
+        return [(r["start"], r["actions"], r["reason"], r["final_error_mm"], round(r["time_s"], 3))
+                for r in results if r["method"] == method]
+
+    for method in ("random", "oracle", "pose-map"):
+        assert runs_of(rerun["runs"], method) == runs_of(runs, method)

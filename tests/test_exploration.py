@@ -121,17 +121,17 @@ def test_after_a_back_off_stalled_the_next_one_reverses_only_the_way_the_robot_c
 
 
 def test_the_thesis_wander_wedges_and_the_escape_gets_it_out():
-    """Seed 0 reproduces the issue: the thesis's wander wedges (turns stalling on
-    the rear corner, back-offs stalling too, for 200 actions and more); with the
-    escape no run of blocked outcomes is longer than 5 over 300 actions, and seeds
-    1 and 3 (pockets by the boxes) escape at least once."""
-    thesis, _, _ = train_kinematic(steps=300, seed=0, strategy="random", escape_after=0)
+    """Seed 5 reproduces the issue: the thesis's wander wedges (turns stalling on
+    the rear corner, back-offs stalling too, for 100 actions and more); with the
+    escape no run of blocked outcomes is longer than 5 over 300 actions, and that
+    seed and seeds 0 and 3 (pockets by the boxes) escape at least once."""
+    thesis, _, _ = train_kinematic(steps=300, seed=5, strategy="random", escape_after=0)
     assert thesis.wedge.longest_blocked_run >= 20 and thesis.wedge.escapes == 0
-    for seed in (0, 1, 3):
+    for seed in (5, 0, 3):
         explore, brain, _ = train_kinematic(steps=300, seed=seed, strategy="random", escape_after=2)
         assert explore.done_steps == 300
         assert explore.wedge.longest_blocked_run <= 5
-        assert explore.wedge.escapes >= (1 if seed else 0)
+        assert explore.wedge.escapes >= 1
         runs, run = [], 0
         for result in brain.results:  # the counter agrees with what was logged
             run = run + 1 if result.outcome in ("stalled", "obstacle") else 0
@@ -219,16 +219,20 @@ def test_coverage_counts_the_reachable_lattice_and_when_it_was_photographed():
 
 def test_the_frontier_explorer_covers_more_than_the_random_wander():
     """Over the same 400 seeded actions in the default arena, by the simulator's
-    truth (which the explorer never reads: it plans on its own odometry)."""
+    truth (which the explorer never reads: it plans on its own odometry): on each
+    of three seeds, and by 0.1 of the reachable poses on average (one seed's gap
+    ranges from 0.08 to 0.30)."""
     world = load_world("default")
     body = SimBody(world, noise=NO_NOISE)
     lattice = reachable_lattice(lambda pose: body.collides(pose, 0.0), world.place("scenario1-start-a").pose)
-    shares = {}
-    for strategy in ("random", "frontier"):
-        explore, _, truth = train_kinematic(steps=400, seed=1, strategy=strategy, escape_after=2)
-        shares[strategy] = coverage(lattice, truth).share
-        assert explore.wedge.longest_blocked_run <= 4
-    assert shares["frontier"] > shares["random"] + 0.1, shares
+    shares = {"random": [], "frontier": []}
+    for seed in (1, 2, 3):
+        for strategy in shares:
+            explore, _, truth = train_kinematic(steps=400, seed=seed, strategy=strategy, escape_after=2)
+            shares[strategy].append(coverage(lattice, truth).share)
+            assert explore.wedge.longest_blocked_run <= 4
+    assert all(f > r for f, r in zip(shares["frontier"], shares["random"])), shares
+    assert np.mean(shares["frontier"]) > np.mean(shares["random"]) + 0.1, shares
 
 
 def test_a_dead_end_in_the_office_storage_room_is_escaped():
