@@ -119,3 +119,24 @@ def test_a_view_like_the_goal_picture_stops_the_robot_though_the_goal_place_lies
     for _ in range(3):
         navigator.observe(here, (0.0, 0.0, 0.0))
     assert navigator.at_goal is stops
+
+
+def test_a_picture_turned_from_every_training_picture_at_its_spot_is_placed_by_the_compass(renderer):
+    """Training pictures face the four walls on the 500 mm grid; the robot stands
+    on the grid turned 12 deg from them (headings drift by that much between a
+    training run and a navigation run). One picture, one filter step: the
+    compass search places it within 300 mm and 20 deg at 20 of 24 spots, the
+    PHOG-and-thumbnail search at 1 (measured)."""
+    model = _grid_model(renderer, _arena_grid())
+    camera = Renderer(load_world("default"), 320, 240, seed=11)
+    placed = {True: 0, False: 0}
+    for k, spot in enumerate([(1000, 1000), (2500, 1500), (1500, 3000), (3500, 2500), (500, 2000), (3000, 3500)]):
+        for facing in (0.0, 90.0, 180.0, 270.0):
+            pose = (spot[0], spot[1], facing + (12.0 if k % 2 else -12.0))
+            picture = camera.render(pose)
+            for by_compass in placed:
+                navigator = PoseNavigator(model, rng=np.random.default_rng(0), search_by_compass=by_compass)
+                x, y, theta = navigator.observe(picture, (0.0, 0.0, 0.0)).pose
+                turned_deg = abs(math.degrees(wrap(theta - math.radians(pose[2]))))
+                placed[by_compass] += math.hypot(x - pose[0], y - pose[1]) < 300.0 and turned_deg < 20.0
+    assert placed[True] >= 18 and placed[False] <= 4, placed

@@ -28,15 +28,28 @@ class PictureMatcher:
     picture alone. ``last_weighted`` / ``last_raw`` keep the last searched
     picture (as searched, and as described) for comparing it with the goal
     picture (``set_goal``; ``goal_weighted`` None: no goal picture).
+
+    ``search_by_compass``: a picture's matches are the training pictures whose
+    strips agree best at any sideways shift, weighed by ``localize_sigma`` (the
+    compass distance above the best one that halves a weight, about), instead
+    of its nearest neighbours by PHOG and thumbnail. Those change with every few
+    degrees of turn, and the robot's headings drift between the training
+    pictures': measured on fresh pictures at random free poses of the default
+    arena, the first match lay within 500 mm and 45 deg of the truth for 80% by
+    the compass against 44% by PHOG and thumbnail (2630 training pictures). It
+    compares every training picture: 30 ms at 2630.
     """
 
     def __init__(self, model: PoseModel, matches: int = 24, use_compass: bool = True,
-                 compass_sigma: float = 0.05, goal_sharpness: float = 4.0) -> None:
+                 compass_sigma: float = 0.05, goal_sharpness: float = 4.0, search_by_compass: bool = False,
+                 localize_sigma: float = 0.05) -> None:
         self.model = model
         self.matches = int(matches)
         self.use_compass = bool(use_compass) and model.appearance.strip_length > 0
         self.compass_sigma = float(compass_sigma)
         self.goal_sharpness = float(goal_sharpness)
+        self.search_by_compass = bool(search_by_compass) and self.use_compass
+        self.localize_sigma = float(localize_sigma)
         self._goal_weighted: np.ndarray | None = None
         self.last_weighted: np.ndarray | None = None
         self.last_raw: np.ndarray | None = None
@@ -69,6 +82,9 @@ class PictureMatcher:
         self._compass_to_goal = None
         found, distances = nearest(weighted, self._weighted, count or self.matches, reference_sq=self._weighted_sq)
         d = distances[0].astype(np.float64)
+        if self.search_by_compass:
+            poses, weights = self.compass_matches(appearance, count or self.matches, self.localize_sigma)
+            return poses, weights, float(d[0])
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
         return self.turned(appearance, found[0]), weights, float(d[0])
 
@@ -89,7 +105,8 @@ class PictureMatcher:
             self._compass_to_goal = float(compass(self.last_raw, self._goal_raw[None], self.model.appearance)[0][0])
         return self._compass_to_goal
 
-    def compass_matches(self, appearance: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    def compass_matches(self, appearance: np.ndarray, count: int,
+                        sigma: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Poses (turned by the compass) and weights of the ``count`` training
         pictures whose strips agree best with this one at any sideways shift: a
         goal picture taken a few tens of degrees from every training picture
@@ -99,7 +116,8 @@ class PictureMatcher:
         found = np.argsort(distance, kind="stable")[:count]
         poses = self.model.poses[found].copy()
         poses[:, 2] = wrap(poses[:, 2] + turn[found])
-        weights = np.exp(-0.5 * ((distance[found] - distance[found].min()) / self.compass_sigma) ** 2) + 1e-12
+        sigma = self.compass_sigma if sigma is None else sigma
+        weights = np.exp(-0.5 * ((distance[found] - distance[found].min()) / sigma) ** 2) + 1e-12
         return poses, weights
 
     def turned(self, appearance: np.ndarray, found: np.ndarray) -> np.ndarray:
