@@ -140,3 +140,28 @@ def test_a_picture_turned_from_every_training_picture_at_its_spot_is_placed_by_t
                 turned_deg = abs(math.degrees(wrap(theta - math.radians(pose[2]))))
                 placed[by_compass] += math.hypot(x - pose[0], y - pose[1]) < 300.0 and turned_deg < 20.0
     assert placed[True] >= 18 and placed[False] <= 4, placed
+
+
+def test_beyond_its_budget_the_compass_compares_the_pictures_near_the_particles(renderer, monkeypatch):
+    """With more training pictures than the compass may compare, the second
+    picture is compared only with those around the particles and the global
+    candidates: fewer comparisons, the same place."""
+    model = _grid_model(renderer, _arena_grid())
+    pose = (2500.0, 1500.0, 78.0)
+    picture = Renderer(load_world("default"), 320, 240, seed=11).render(pose)
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0))
+    navigator.pictures.compass_budget, navigator.pictures.global_candidates = 20, 8
+    compared = []
+    real_compass = compass
+
+    def counting_compass(query, references, settings, **kw):
+        compared.append(len(np.atleast_2d(references)))
+        return real_compass(query, references, settings, **kw)
+
+    monkeypatch.setattr("brain.learning.picture_matcher.compass", counting_compass)
+    for _ in range(2):
+        x, y, theta = navigator.observe(picture, (0.0, 0.0, 0.0)).pose
+        assert math.hypot(x - pose[0], y - pose[1]) < 300.0
+        assert abs(math.degrees(wrap(theta - math.radians(pose[2])))) < 20.0
+    searches = [n for n in compared if n > 1]  # the strip compass of the matches found
+    assert searches[0] == len(model.poses) and searches[-1] < 0.6 * len(model.poses)

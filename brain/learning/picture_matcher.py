@@ -37,7 +37,8 @@ class PictureMatcher:
     pictures': measured on fresh pictures at random free poses of the default
     arena, the first match lay within 500 mm and 45 deg of the truth for 80% by
     the compass against 44% by PHOG and thumbnail (2630 training pictures). It
-    compares every training picture: 30 ms at 2630.
+    compares every training picture (30 ms at 2630) up to ``compass_budget``
+    of them; beyond, see ``find``.
     """
 
     def __init__(self, model: PoseModel, matches: int = 24, use_compass: bool = True,
@@ -50,6 +51,9 @@ class PictureMatcher:
         self.goal_sharpness = float(goal_sharpness)
         self.search_by_compass = bool(search_by_compass) and self.use_compass
         self.localize_sigma = float(localize_sigma)
+        self.compass_budget = 4096  # training pictures the compass may compare per picture (about 50 ms)
+        self.global_candidates = 256
+        self._places = PlaceIndex(model.poses)
         self._goal_weighted: np.ndarray | None = None
         self.last_weighted: np.ndarray | None = None
         self.last_raw: np.ndarray | None = None
@@ -59,9 +63,15 @@ class PictureMatcher:
         self._weighted = weighted_appearances(model.appearances, model)
         self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
 
-    def find(self, appearance: np.ndarray, count: int | None = None,
-                 sharpen: bool = False) -> tuple[np.ndarray, np.ndarray, float]:
-        """Poses of the nearest training appearances, their weights, the best distance."""
+    def find(self, appearance: np.ndarray, count: int | None = None, sharpen: bool = False,
+             near: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+        """Poses of the nearest training appearances, their weights, the best
+        distance. ``near``: poses (N, 3) the robot may stand at (the particles);
+        with more training pictures than ``compass_budget``, the compass then
+        compares only those taken within a cell of them and the
+        ``global_candidates`` nearest by PHOG and thumbnail (a way back from a
+        wrong belief). Measured on the default arena's 2630 pictures, where all
+        fit the budget: pruned so, 74 of 80 seeded runs arrived against 77."""
         appearance = np.asarray(appearance, dtype=np.float32)
         if appearance.shape != (self.model.appearances.shape[1],):
             raise LearningError(f"an appearance of this model has {self.model.appearances.shape[1]} numbers, "
@@ -83,7 +93,13 @@ class PictureMatcher:
         found, distances = nearest(weighted, self._weighted, count or self.matches, reference_sq=self._weighted_sq)
         d = distances[0].astype(np.float64)
         if self.search_by_compass:
-            poses, weights = self.compass_matches(appearance, count or self.matches, self.localize_sigma)
+            among = None
+            if near is not None and len(near) and len(self.model.poses) > self.compass_budget:
+                local = self._places.near(near)
+                if len(local) + self.global_candidates < len(self.model.poses):
+                    top, _ = nearest(weighted, self._weighted, self.global_candidates, reference_sq=self._weighted_sq)
+                    among = np.union1d(local, top[0])
+            poses, weights = self.compass_matches(appearance, count or self.matches, self.localize_sigma, among)
             return poses, weights, float(d[0])
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
         return self.turned(appearance, found[0]), weights, float(d[0])
@@ -105,19 +121,21 @@ class PictureMatcher:
             self._compass_to_goal = float(compass(self.last_raw, self._goal_raw[None], self.model.appearance)[0][0])
         return self._compass_to_goal
 
-    def compass_matches(self, appearance: np.ndarray, count: int,
-                        sigma: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def compass_matches(self, appearance: np.ndarray, count: int, sigma: float | None = None,
+                        among: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Poses (turned by the compass) and weights of the ``count`` training
         pictures whose strips agree best with this one at any sideways shift: a
         goal picture taken a few tens of degrees from every training picture
-        there still finds its place. Every training picture is compared, once
-        per goal."""
-        distance, turn = compass(appearance, self.model.appearances, self.model.appearance)
-        found = np.argsort(distance, kind="stable")[:count]
+        there still finds its place. Every training picture is compared, or
+        those indexed by ``among``."""
+        indices = np.arange(len(self.model.poses)) if among is None else np.asarray(among, dtype=np.int64)
+        distance, turn = compass(appearance, self.model.appearances[indices], self.model.appearance)
+        order = np.argsort(distance, kind="stable")[:count]
+        found, distance, turn = indices[order], distance[order], turn[order]
         poses = self.model.poses[found].copy()
-        poses[:, 2] = wrap(poses[:, 2] + turn[found])
+        poses[:, 2] = wrap(poses[:, 2] + turn)
         sigma = self.compass_sigma if sigma is None else sigma
-        weights = np.exp(-0.5 * ((distance[found] - distance[found].min()) / sigma) ** 2) + 1e-12
+        weights = np.exp(-0.5 * ((distance - distance.min()) / sigma) ** 2) + 1e-12
         return poses, weights
 
     def turned(self, appearance: np.ndarray, found: np.ndarray) -> np.ndarray:
@@ -128,6 +146,28 @@ class PictureMatcher:
             _, turn = compass(appearance, self.model.appearances[found], self.model.appearance)
             poses[:, 2] = wrap(poses[:, 2] + turn)
         return poses
+
+
+class PlaceIndex:
+    """The training pictures by square cell of the map, to gather those taken
+    near a cloud of poses without measuring every distance."""
+
+    def __init__(self, poses: np.ndarray, cell_mm: float = 500.0) -> None:
+        self.cell_mm = float(cell_mm)
+        keys = np.floor(np.asarray(poses)[:, :2] / self.cell_mm).astype(np.int64)
+        order = np.lexsort((keys[:, 1], keys[:, 0]))
+        cells, starts = np.unique(keys[order], axis=0, return_index=True)
+        self._cells = {(int(a), int(b)): chunk for (a, b), chunk in zip(cells, np.split(order, starts[1:]))}
+
+    def near(self, poses: np.ndarray) -> np.ndarray:
+        """Indices of the pictures in the cells of ``poses`` (N, 3) and the eight around each."""
+        keys = np.unique(np.floor(np.asarray(poses)[:, :2] / self.cell_mm).astype(np.int64), axis=0)
+        around = np.unique((keys[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 2), axis=0)
+        chunks = [self._cells[k] for k in map(tuple, around.tolist()) if k in self._cells]
+        return np.unique(np.concatenate(chunks)) if chunks else np.zeros(0, dtype=np.int64)
+
+
+_NEIGHBOURS = np.array([(a, b) for a in (-1, 0, 1) for b in (-1, 0, 1)], dtype=np.int64)
 
 
 def weighted_appearances(appearances: np.ndarray, model: PoseModel, phog_sharpness: float = 1.0) -> np.ndarray:

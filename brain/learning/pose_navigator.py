@@ -247,16 +247,17 @@ class PoseNavigator:
     def observe_features(self, appearance: np.ndarray, odom_pose=None) -> PoseEstimate:
         """One step of the filter on a picture's appearance and, if given, the
         odometry pose (x_mm, y_mm, theta_deg) at the picture."""
-        poses, weights, best = self.pictures.find(appearance)
         odom = None if odom_pose is None else np.array([odom_pose[0], odom_pose[1], math.radians(odom_pose[2])])
-        if self.filter.empty:
-            self.filter.reset(poses, weights, self.place_sigma[0], self.place_sigma[1])
-        else:
+        if not self.filter.empty:
             if odom is not None and self._last_odom is not None:
                 motion = relative(self._last_odom, odom)
             else:
                 motion = self._pending_motion
             self.filter.move(motion, self._motion_sigma(motion, self._pending_blocked))
+        poses, weights, best = self.pictures.find(appearance, near=None if self.filter.empty else self.filter.poses)
+        if self.filter.empty:
+            self.filter.reset(poses, weights, self.place_sigma[0], self.place_sigma[1])
+        else:
             if self._bumped is not None:
                 self.filter.weigh(self._bump_likelihood(self._bumped))
         self.filter.weigh(self._likelihood(poses, weights))
