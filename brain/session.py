@@ -25,7 +25,7 @@ from behaviors.navigate import NavigateToGoal
 from behaviors.teleop import Teleop
 from body.client import PioneerClient
 from body.controller import BodyController
-from body.fakerobot import register_fake_robot, unregister_fake_robot
+from body.fakerobot import fake_robot, register_fake_robot, unregister_fake_robot
 from brain.config import BrainConfig, ConfigError
 from brain.errors import TrainingError
 from brain.loop import Brain
@@ -90,6 +90,9 @@ class SimulatedArena:
         self.body.begin_run(seed)
         for camera in self.cameras:
             camera.begin_run(seed)
+        robot = fake_robot(self.robot_name)
+        if robot is not None:
+            robot.reset_odometry()
 
     def close(self) -> None:
         unregister_fake_robot(self.robot_name)

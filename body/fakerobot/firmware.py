@@ -106,7 +106,8 @@ class FakePioneer:
         self.last_driven_s: float | None = None  # [s, clock] last sub-step the firmware drove the wheels
         self._last_packet_s = self.clock.now()
         self._last_byte_s = self.clock.now()
-        self._physics_s = self.clock.now()
+        self._physics_origin_s = self.clock.now()
+        self._physics_steps = 0  # sub-steps integrated since the origin: counted, so float sums cannot drift
         self._stalled = False  # the wheels stalled since the last SIP
         self._stopping = False
         self._thread = self.clock.start_thread(self._run, name=f"fakepioneer-{name}")
@@ -117,6 +118,13 @@ class FakePioneer:
         """The firmware's integrated pose (x_mm, y_mm, theta_deg)."""
         with self.lock:
             return (self._pose[0], self._pose[1], self._pose[2])
+
+    def reset_odometry(self) -> None:
+        """What SETO does: the integrated pose back to (0, 0, 0). The experimenter
+        starting a trial afresh, so that no trial's odometry (rounded to whole mm
+        in the SIP) depends on how far the trials before it drove."""
+        with self.lock:
+            self._pose = [0.0, 0.0, 0.0]
 
     @property
     def is_open(self) -> bool:
@@ -229,13 +237,18 @@ class FakePioneer:
         self._send(self._sip())
         self._stalled = False
 
+    @property
+    def _physics_s(self) -> float:
+        """[s, clock] the last integrated sub-step."""
+        return self._physics_origin_s + self._physics_steps * PHYSICS_STEP_S
+
     def _integrate_to(self, now: float) -> None:
+        due = int((now - self._physics_origin_s) / PHYSICS_STEP_S + 1e-9)
         if not self.drive.moving:
-            steps = int((now - self._physics_s) / PHYSICS_STEP_S + 1e-9)
-            self._physics_s += steps * PHYSICS_STEP_S
+            self._physics_steps = max(self._physics_steps, due)
             return
-        while self._physics_s + PHYSICS_STEP_S <= now + 1e-9:
-            self._physics_s += PHYSICS_STEP_S
+        while self._physics_steps < due:
+            self._physics_steps += 1
             self._physics_step(PHYSICS_STEP_S)
 
     def _physics_step(self, dt_s: float) -> None:
