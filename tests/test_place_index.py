@@ -1,5 +1,6 @@
 """Which training pictures the compass compares when the map is larger than its
-budget: those in the cells around the particles (and the global candidates)."""
+budget (those in the cells around the particles), and where a goal picture's
+best matches put the goal."""
 
 import numpy as np
 
@@ -17,3 +18,13 @@ def test_the_place_index_gathers_the_pictures_in_and_around_the_cells_of_a_pose_
     assert len(index.near(np.array([[-3000.0, -3000.0, 0.0]]))) == 0  # nothing was taken there
     two = index.near(np.array([[250.0, 250.0, 0.0], [4750.0, 4750.0, 0.0]]))
     assert len(two) == 4 * 4 + 4 * 4  # a corner's four cells at each end of the map
+
+
+def test_the_goal_place_is_where_the_best_matches_were_taken_not_a_look_alike():
+    from brain.learning.pose_belief import best_matches_place
+
+    poses = np.array([[1000.0, 1000.0, 0.0], [1100.0, 1000.0, 0.1], [3500.0, 3000.0, 0.0], [1050.0, 1300.0, 0.0]])
+    weights = np.array([1.0, 1.0, 0.9, 0.5])
+    place = best_matches_place(poses, weights, np.array([250.0, 0.26]))
+    # the look-alike 3 m away (third best) is left out, the fourth is not among the best three
+    assert place[0] == 1050.0 and place[1] == 1000.0 and abs(place[2] - 0.05) < 1e-9

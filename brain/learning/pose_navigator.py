@@ -45,7 +45,7 @@ import numpy as np
 from brain.learning.errors import LearningError
 from brain.learning.picture_matcher import PictureMatcher
 from brain.learning.policy import choose_action
-from brain.learning.pose_belief import ParticleFilter, near, weighted_modes
+from brain.learning.pose_belief import ParticleFilter, best_matches_place, near, weighted_modes
 from brain.learning.pose_graph import compose, relative, wrap
 from brain.learning.pose_model import PoseModel
 from brain.learning.pose_planner import FreeSpace, LatticePlanner, lattice_for
@@ -88,9 +88,8 @@ class PoseNavigator:
     ``close_arrive_mm``: see ``at_goal``); ``goal_match``: how close (in same-spot scales) the
     picture must be to the goal picture; ``goal_hypotheses``: goal places one
     goal picture may stand for; ``goal_sharpness``: how much more PHOG is
-    trusted when placing one picture alone; ``search_by_compass``: find each
-    picture's matches by the compass over every training picture (see
-    ``PictureMatcher``), weighed with ``localize_sigma``; ``qmdp``: choose on the whole belief
+    trusted when placing one picture alone; ``search_by_compass`` / ``localize_sigma``:
+    see ``PictureMatcher``; ``qmdp``: choose on the whole belief
     instead of the believed pose; ``learn``: bumps block the plan (when the belief
     holds ``learn_confidence`` near its pose); the rest as in ``Navigator``.
     """
@@ -175,8 +174,9 @@ class PoseNavigator:
         sharp_poses, sharp_weights, _ = self.pictures.find(appearance, count=2 * self.pictures.matches, sharpen=True)
         found = [weighted_modes(sharp_poses, sharp_weights, self.place_sigma, self.goal_hypotheses)]
         if self.pictures.use_compass:
-            found.insert(0, weighted_modes(*self.pictures.compass_matches(appearance, 2 * self.pictures.matches),
-                                           self.place_sigma, self.goal_hypotheses))
+            poses_w = self.pictures.compass_matches(appearance, 2 * self.pictures.matches)
+            found[:0] = [[best_matches_place(*poses_w, self.place_sigma)],
+                         weighted_modes(*poses_w, self.place_sigma, self.goal_hypotheses)]
         found.append(weighted_modes(poses, weights, self.place_sigma, self.goal_hypotheses))
         first = found[0][0]
         others = []
@@ -194,8 +194,7 @@ class PoseNavigator:
         return goals
 
     def set_goal_pose(self, pose) -> list[int]:
-        """Aim at a map pose (x_mm, y_mm, theta_rad); plans at once. Returns the
-        planning lattice's goal states."""
+        """Aim at a map pose (x_mm, y_mm, theta_rad) at once; the lattice's goal states."""
         self.pictures.set_goal(None)  # a goal given as a pose has no picture to compare with
         self.arrive = self.arrive_pose
         self._hypotheses = [np.asarray(pose, dtype=np.float64)]
@@ -226,9 +225,8 @@ class PoseNavigator:
         compass slides it (a view a few degrees off)."""
         if self.pictures.searched_distance_to_goal() <= self.goal_match:
             return True
-        if not (self.pictures.use_compass and self.goal_compass):
-            return False
-        return self.pictures.compass_to_goal() <= self.goal_compass
+        compass_on = self.pictures.use_compass and self.goal_compass
+        return bool(compass_on) and self.pictures.compass_to_goal() <= self.goal_compass
 
     @property
     def goal_states(self) -> list[int]:
@@ -257,9 +255,8 @@ class PoseNavigator:
         poses, weights, best = self.pictures.find(appearance, near=None if self.filter.empty else self.filter.poses)
         if self.filter.empty:
             self.filter.reset(poses, weights, self.place_sigma[0], self.place_sigma[1])
-        else:
-            if self._bumped is not None:
-                self.filter.weigh(self._bump_likelihood(self._bumped))
+        elif self._bumped is not None:
+            self.filter.weigh(self._bump_likelihood(self._bumped))
         self.filter.weigh(self._likelihood(poses, weights))
         self.filter.resample_if_needed()
         if self.resetting > 0:
