@@ -1,14 +1,37 @@
 """The robot's end of the fake serial cable: the bytes waiting for the client, and
-the cable's state (pulled, hung up), which the URL handler's port reads."""
+the cable's state (pulled, hung up), which the URL handler's port reads; and the
+noise a bad line or another device puts on it."""
 
 from __future__ import annotations
 
+import random
 from typing import TYPE_CHECKING
 
 import serial
 
 if TYPE_CHECKING:
     from body.fakerobot.firmware import FakePioneer
+
+
+def garble(data: bytes, drop: float, corrupt: float, rng: random.Random) -> bytes:
+    """``data`` as a noisy line delivers it: each byte lost with probability
+    ``drop``, else one of its bits flipped with probability ``corrupt``."""
+    if not (drop or corrupt):
+        return data
+    out = bytearray()
+    for byte in data:
+        if drop and rng.random() < drop:
+            continue
+        if corrupt and rng.random() < corrupt:
+            byte ^= 1 << rng.randrange(8)
+        out.append(byte)
+    return bytes(out)
+
+
+def babble(rng: random.Random) -> bytes:
+    """Another device on the port (or the robot at another baud rate): 24 bytes
+    of noise that never contain the header byte 0xFA, so they never frame a packet."""
+    return bytes(rng.choice(range(0xFA)) for _ in range(24))
 
 
 class CableLink:

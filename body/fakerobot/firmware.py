@@ -18,7 +18,7 @@ from body.arcos.packet import CommandArgument, encode_packet, parse_command
 from body.arcos.params import params_for
 from body.arcos.receiver import PacketReceiver
 from body.errors import PacketError
-from body.fakerobot.cable import CableLink
+from body.fakerobot.cable import CableLink, babble, garble
 from body.fakerobot.drive import PHYSICS_STEP_S, DriveLimits, FirmwareDrive
 from body.fakerobot.reports import SIP_CYCLE_S, SonarFiring, config_packet, motor_sip
 from body.world import BodyWorld, EmptyWorld
@@ -124,7 +124,10 @@ class FakePioneer:
         starting a trial afresh, so that no trial's odometry (rounded to whole mm
         in the SIP) depends on how far the trials before it drove."""
         with self.lock:
-            self._pose = [0.0, 0.0, 0.0]
+            self._zero_odometry()
+
+    def _zero_odometry(self) -> None:
+        self._pose = [0.0, 0.0, 0.0]
 
     @property
     def is_open(self) -> bool:
@@ -192,7 +195,7 @@ class FakePioneer:
             now = self.clock.now()
             self._integrate_to(now)
             self._last_byte_s = now
-            for payload in self._receiver.data_received(self._garble(data)):
+            for payload in self._receiver.data_received(garble(data, self.drop, self.corrupt, self._rng)):
                 self._handle(payload, now)
         self.clock.notify()
 
@@ -324,7 +327,7 @@ class FakePioneer:
         elif number == cmd.E_STOP:
             drive.halt()
         elif number == cmd.SETO:
-            self._pose = [0.0, 0.0, 0.0]
+            self._zero_odometry()
         elif number == cmd.CONFIG:
             self._send(config_packet(self.identity, self.params, self.drive.limits, self.watchdog_s))
         elif value is None:
@@ -378,7 +381,7 @@ class FakePioneer:
         link = self._link
         if link is None or self.silent or self.babble or not link.attached:
             return
-        link.deliver(self._garble(frame))
+        link.deliver(garble(frame, self.drop, self.corrupt, self._rng))
 
     def _sip(self) -> bytes:
         return motor_sip(
@@ -388,20 +391,6 @@ class FakePioneer:
         )
 
     def _babble(self) -> None:
-        """Another device on the port (or the robot at another baud rate): noise
-        that never contains the header byte 0xFA, so it never frames a packet."""
         link = self._link
         if link is not None and link.attached:
-            link.deliver(bytes(self._rng.choice(range(0xFA)) for _ in range(24)))
-
-    def _garble(self, data: bytes) -> bytes:
-        if not (self.drop or self.corrupt):
-            return data
-        out = bytearray()
-        for byte in data:
-            if self.drop and self._rng.random() < self.drop:
-                continue
-            if self.corrupt and self._rng.random() < self.corrupt:
-                byte ^= 1 << self._rng.randrange(8)
-            out.append(byte)
-        return bytes(out)
+            link.deliver(babble(self._rng))

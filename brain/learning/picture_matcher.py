@@ -90,16 +90,19 @@ class PictureMatcher:
         self.last_weighted = weighted[0]
         self.last_raw = appearance
         self._compass_to_goal = None
-        found, distances = nearest(weighted, self._weighted, count or self.matches, reference_sq=self._weighted_sq)
+        count = count or self.matches
+        pruned = (self.search_by_compass and near is not None and len(near) > 0
+                  and len(self.model.poses) > self.compass_budget)
+        searched = max(count, self.global_candidates) if pruned else count
+        found, distances = nearest(weighted, self._weighted, searched, reference_sq=self._weighted_sq)
         d = distances[0].astype(np.float64)
         if self.search_by_compass:
             among = None
-            if near is not None and len(near) and len(self.model.poses) > self.compass_budget:
+            if pruned:
                 local = self._places.near(near)
                 if len(local) + self.global_candidates < len(self.model.poses):
-                    top, _ = nearest(weighted, self._weighted, self.global_candidates, reference_sq=self._weighted_sq)
-                    among = np.union1d(local, top[0])
-            poses, weights = self.compass_matches(appearance, count or self.matches, self.localize_sigma, among)
+                    among = np.union1d(local, found[0][:self.global_candidates])
+            poses, weights = self.compass_matches(appearance, count, self.localize_sigma, among)
             return poses, weights, float(d[0])
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
         return self.turned(appearance, found[0]), weights, float(d[0])
@@ -128,10 +131,11 @@ class PictureMatcher:
         goal picture taken a few tens of degrees from every training picture
         there still finds its place. Every training picture is compared, or
         those indexed by ``among``."""
-        indices = np.arange(len(self.model.poses)) if among is None else np.asarray(among, dtype=np.int64)
-        distance, turn = compass(appearance, self.model.appearances[indices], self.model.appearance)
+        references = self.model.appearances if among is None else self.model.appearances[among]
+        distance, turn = compass(appearance, references, self.model.appearance)
         order = np.argsort(distance, kind="stable")[:count]
-        found, distance, turn = indices[order], distance[order], turn[order]
+        found = order if among is None else np.asarray(among, dtype=np.int64)[order]
+        distance, turn = distance[order], turn[order]
         poses = self.model.poses[found].copy()
         poses[:, 2] = wrap(poses[:, 2] + turn)
         sigma = self.compass_sigma if sigma is None else sigma
