@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from brain.learning.place_recognition import AppearanceSettings, compass, matching_part
+from brain.learning.place_recognition import AppearanceSettings, CompassTable, compass, matching_part
 from brain.learning.pose_graph import wrap
 from brain.learning.pose_map import MapInput, MapSettings, candidate_matches
 from brain.learning.pose_model import PoseModel
@@ -58,6 +58,21 @@ def test_a_turned_view_of_one_spot_becomes_a_map_match_with_its_turn(renderer):
     i, j, _ = candidate_matches(data, MapSettings(exclude_steps=0))
     assert (0, 5) in set(zip(i.tolist(), j.tolist()))
     assert math.degrees(data.turns(np.array([5]), np.array([0]))[0]) == pytest.approx(2.0, abs=1.5)
+
+
+def test_one_picture_against_a_table_of_references_agrees_with_the_pairwise_compass(renderer):
+    """The navigator's layout (one query slid over a table of references) gives the
+    map's pairwise distances and turns, for every reference or those asked for."""
+    poses = [(1500.0, 1500.0, t) for t in (-14.0, -6.0, 3.0, 9.0)] + [(2500.0, 1000.0, 90.0), (1000.0, 3000.0, 270.0)]
+    references = np.stack([SETTINGS.describe(renderer.render(p)) for p in poses])
+    query = SETTINGS.describe(renderer.render((1600.0, 1500.0, 0.0)))
+    pairs_distance, pairs_turn = compass(np.repeat(query[None], len(poses), axis=0), references, SETTINGS)
+    table = CompassTable(references, SETTINGS)
+    distance, turn = table.compare(query)
+    assert np.abs(distance - pairs_distance).max() < 1e-4 and np.array_equal(turn, pairs_turn)
+    some_distance, some_turn = table.compare(query, np.array([4, 1]))
+    assert np.array_equal(some_distance, distance[[4, 1]]) and np.array_equal(some_turn, turn[[4, 1]])
+    assert np.array_equal(compass(query, references, SETTINGS)[1], turn)
 
 
 def test_settings_saved_before_the_compass_load_without_a_strip():
@@ -152,13 +167,13 @@ def test_beyond_its_budget_the_compass_compares_the_pictures_near_the_particles(
     navigator = PoseNavigator(model, rng=np.random.default_rng(0))
     navigator.pictures.compass_budget, navigator.pictures.global_candidates = 20, 8
     compared = []
-    real_compass = compass
+    real_compare = CompassTable.compare
 
-    def counting_compass(query, references, settings, **kw):
-        compared.append(len(np.atleast_2d(references)))
-        return real_compass(query, references, settings, **kw)
+    def counting_compare(table, query, among=None, **kw):
+        compared.append(len(table) if among is None else len(among))
+        return real_compare(table, query, among, **kw)
 
-    monkeypatch.setattr("brain.learning.picture_matcher.compass", counting_compass)
+    monkeypatch.setattr(CompassTable, "compare", counting_compare)
     for _ in range(2):
         x, y, theta = navigator.observe(picture, (0.0, 0.0, 0.0)).pose
         assert math.hypot(x - pose[0], y - pose[1]) < 300.0

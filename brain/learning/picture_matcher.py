@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from brain.learning.errors import LearningError
-from brain.learning.place_recognition import compass, nearest, phog_part, thumbnail_part
+from brain.learning.place_recognition import CompassTable, compass, nearest, phog_part, thumbnail_part
 from brain.learning.pose_graph import wrap
 from brain.learning.pose_model import PoseModel
 
@@ -54,6 +54,7 @@ class PictureMatcher:
         self.compass_budget = 4096  # training pictures the compass may compare per picture (about 50 ms)
         self.global_candidates = 256
         self._places = PlaceIndex(model.poses)
+        self._strips = CompassTable(model.appearances, model.appearance) if self.use_compass else None
         self._goal_weighted: np.ndarray | None = None
         self.last_weighted: np.ndarray | None = None
         self.last_raw: np.ndarray | None = None
@@ -131,8 +132,7 @@ class PictureMatcher:
         goal picture taken a few tens of degrees from every training picture
         there still finds its place. Every training picture is compared, or
         those indexed by ``among``."""
-        references = self.model.appearances if among is None else self.model.appearances[among]
-        distance, turn = compass(appearance, references, self.model.appearance)
+        distance, turn = self._compare(appearance, among)
         order = np.argsort(distance, kind="stable")[:count]
         found = order if among is None else np.asarray(among, dtype=np.int64)[order]
         distance, turn = distance[order], turn[order]
@@ -147,31 +147,55 @@ class PictureMatcher:
         compass says this picture's camera is turned from that one's."""
         poses = self.model.poses[found].copy()
         if self.use_compass:
-            _, turn = compass(appearance, self.model.appearances[found], self.model.appearance)
+            _, turn = self._compare(appearance, found)
             poses[:, 2] = wrap(poses[:, 2] + turn)
         return poses
 
+    def _compare(self, appearance: np.ndarray, among: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        if self._strips is None:
+            count = len(self.model.poses) if among is None else len(among)
+            return np.zeros(count), np.zeros(count)
+        return self._strips.compare(appearance, among)
+
 
 class PlaceIndex:
-    """The training pictures by square cell of the map, to gather those taken
-    near a cloud of poses without measuring every distance."""
+    """The training pictures by square cell of the map and by heading (eight
+    sectors of 45 deg), to gather those taken near a cloud of poses, looking
+    about the same way, without measuring every distance. A picture turned
+    more than the compass's widest shift (15 deg) from the robot's camera
+    cannot match it, so only the sectors of the cloud's headings and the two
+    beside each are gathered (at least 45 deg either way): about a third of
+    the pictures around."""
+
+    sectors = 8
+    _span = 1 << 24  # cells per axis a key can tell apart (8,000 km at 500 mm)
 
     def __init__(self, poses: np.ndarray, cell_mm: float = 500.0) -> None:
         self.cell_mm = float(cell_mm)
-        keys = np.floor(np.asarray(poses)[:, :2] / self.cell_mm).astype(np.int64)
-        order = np.lexsort((keys[:, 1], keys[:, 0]))
-        cells, starts = np.unique(keys[order], axis=0, return_index=True)
-        self._cells = {(int(a), int(b)): chunk for (a, b), chunk in zip(cells, np.split(order, starts[1:]))}
+        keys = self._keys(np.asarray(poses))
+        order = np.argsort(keys, kind="stable")
+        cells, starts = np.unique(keys[order], return_index=True)
+        self._cells = dict(zip(cells.tolist(), np.split(order, starts[1:])))
+
+    def _keys(self, poses: np.ndarray, offsets: np.ndarray | None = None) -> np.ndarray:
+        """One integer per (cell x, cell y, sector), each pose's or, with
+        ``offsets`` (M, 3), those of the cells and sectors that far from each."""
+        cells = np.floor(poses[:, :2] / self.cell_mm).astype(np.int64) + self._span // 2
+        sector = np.floor(np.mod(poses[:, 2], 2 * np.pi) / (2 * np.pi / self.sectors)).astype(np.int64)
+        key = np.column_stack([cells, sector])
+        if offsets is not None:
+            key = (np.unique(key, axis=0)[:, None, :] + offsets[None]).reshape(-1, 3)
+        return (key[:, 0] * self._span + key[:, 1]) * self.sectors + np.mod(key[:, 2], self.sectors)
 
     def near(self, poses: np.ndarray) -> np.ndarray:
-        """Indices of the pictures in the cells of ``poses`` (N, 3) and the eight around each."""
-        keys = np.unique(np.floor(np.asarray(poses)[:, :2] / self.cell_mm).astype(np.int64), axis=0)
-        around = np.unique((keys[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 2), axis=0)
-        chunks = [self._cells[k] for k in map(tuple, around.tolist()) if k in self._cells]
-        return np.unique(np.concatenate(chunks)) if chunks else np.zeros(0, dtype=np.int64)
+        """Indices of the pictures in the cells of ``poses`` (N, 3) and the eight
+        around each, in their heading sectors and the sectors beside, in order."""
+        around = np.unique(self._keys(np.asarray(poses), _NEIGHBOURS)).tolist()
+        chunks = [self._cells[k] for k in around if k in self._cells]
+        return np.sort(np.concatenate(chunks)) if chunks else np.zeros(0, dtype=np.int64)
 
 
-_NEIGHBOURS = np.array([(a, b) for a in (-1, 0, 1) for b in (-1, 0, 1)], dtype=np.int64)
+_NEIGHBOURS = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)], dtype=np.int64)
 
 
 def weighted_appearances(appearances: np.ndarray, model: PoseModel, phog_sharpness: float = 1.0) -> np.ndarray:

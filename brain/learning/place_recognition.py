@@ -132,6 +132,8 @@ def compass(query: np.ndarray, references: np.ndarray, settings: AppearanceSetti
     references = np.atleast_2d(references)
     if not settings.strip_length:
         return np.zeros(len(references)), np.zeros(len(references))
+    if np.ndim(query) == 1:
+        return CompassTable(references, settings).compare(query)
     width, height = settings.strip_width, settings.strip_height
     q = strip_part(np.atleast_2d(np.asarray(query, dtype=np.float32)), settings).reshape(-1, height, width)
     r = strip_part(np.asarray(references, dtype=np.float32), settings).reshape(-1, height, width)
@@ -140,11 +142,70 @@ def compass(query: np.ndarray, references: np.ndarray, settings: AppearanceSetti
     turn = np.empty(len(r))
     for start in range(0, len(r), block):
         rb = r[start:start + block]
-        qb = q if len(q) == 1 else q[start:start + block]
-        d, shift = _best_shift(qb, rb, widest)
+        d, shift = _best_shift(q if len(q) == 1 else q[start:start + block], rb, widest)
         distance[start:start + len(rb)] = d
         turn[start:start + len(rb)] = np.radians(shift * settings.hfov_deg / width)
     return distance, turn
+
+
+class CompassTable:
+    """Reference strips laid out once for ``compass`` of one picture against many
+    of them (a navigator's every picture against the training pictures): their
+    running column sums are kept, and the query slid to every shift, its columns
+    outside the overlap zeroed, is one matrix (shifts, H * W), so the overlap
+    products of every reference at every shift are one matrix product rather
+    than a (W, W) product and a trace per shift per reference. The same
+    arithmetic as for pairs, the products in float32 (a distance differs from
+    the pairs' by about 1e-6, up to 1e-3 for a picture against itself)."""
+
+    def __init__(self, appearances: np.ndarray, settings: AppearanceSettings) -> None:
+        self.settings = settings
+        self.height, self.width = settings.strip_height, settings.strip_width
+        self.widest = min(settings.strip_max_shift, self.width - 2)
+        self.strips = np.ascontiguousarray(strip_part(np.atleast_2d(appearances), settings), dtype=np.float32)
+        columns = self.strips.reshape(-1, self.height, self.width)
+        self.column_sums = _running(columns.sum(axis=1, dtype=np.float64))
+        self.column_squares = _running(np.einsum("khw,khw->kw", columns, columns, dtype=np.float64))
+
+    def __len__(self) -> int:
+        return len(self.strips)
+
+    def compare(self, query: np.ndarray, among: np.ndarray | None = None,
+                block: int = 8192) -> tuple[np.ndarray, np.ndarray]:
+        """(distance, turn_rad) of one appearance against every reference, or those indexed by ``among``."""
+        height, width = self.height, self.width
+        q = strip_part(np.asarray(query, dtype=np.float32), self.settings).reshape(height, width)
+        shifts = np.arange(-self.widest, self.widest + 1)
+        seen = width - np.abs(shifts)
+        q0, r0 = np.maximum(shifts, 0), np.maximum(-shifts, 0)  # first column of each strip in the overlap
+        slid = np.zeros((len(shifts), height, width), dtype=np.float32)
+        for k in range(len(shifts)):
+            slid[k, :, r0[k]:r0[k] + seen[k]] = q[:, q0[k]:q0[k] + seen[k]]
+        slid = slid.reshape(len(shifts), -1).T
+        q64 = q.astype(np.float64)
+        q_sum, q_sq = _running(q64.sum(axis=0)[None])[0], _running((q64 ** 2).sum(axis=0)[None])[0]
+        n = height * seen
+        sa, saa = q_sum[q0 + seen] - q_sum[q0], q_sq[q0 + seen] - q_sq[q0]
+        rows = np.arange(len(self.strips)) if among is None else np.asarray(among, dtype=np.int64)
+        distance, turn = np.empty(len(rows)), np.empty(len(rows))
+        for start in range(0, len(rows), block):
+            chunk = rows[start:start + block]
+            whole = among is None and len(chunk) == len(self.strips)
+            cross = (self.strips if whole else self.strips[chunk]) @ slid  # (K, shifts)
+            r_sum, r_sq = self.column_sums[chunk], self.column_squares[chunk]
+            sb, sbb = r_sum[:, r0 + seen] - r_sum[:, r0], r_sq[:, r0 + seen] - r_sq[:, r0]
+            dot = cross - sa * sb / n
+            norms = np.sqrt(np.maximum(saa - sa * sa / n, 1e-12) * np.maximum(sbb - sb * sb / n, 1e-12))
+            d = np.sqrt(np.maximum(2.0 - 2.0 * dot / norms, 0.0))
+            best = np.argmin(d, axis=1)  # the first of equals, as for pairs
+            distance[start:start + len(chunk)] = d[np.arange(len(chunk)), best]
+            turn[start:start + len(chunk)] = np.radians(shifts[best] * self.settings.hfov_deg / width)
+        return distance, turn
+
+
+def _running(values: np.ndarray) -> np.ndarray:
+    """Running sums along the columns (K, W) -> (K, W + 1), starting at 0."""
+    return np.concatenate([np.zeros((len(values), 1)), np.cumsum(values, axis=1)], axis=1)
 
 
 def compass_pairs(appearances: np.ndarray, i: np.ndarray, j: np.ndarray, settings: AppearanceSettings,

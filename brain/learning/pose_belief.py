@@ -79,7 +79,8 @@ class ParticleFilter:
         """The weighted mean of the particles near the densest one (not the mean of
         two look-alike modes, which lies between them)."""
         sample = self.poses[np.argsort(self.weights)[::-1][:64]]
-        density = [self.mass_near(p, radius_mm, radius_rad) for p in sample]
+        around = near(self.poses[None, :, :], sample.T[:, :, None], radius_mm, radius_rad)  # (samples, particles)
+        density = np.where(around, self.weights[None, :], 0.0).sum(axis=1)
         centre = sample[int(np.argmax(density))]
         close = near(self.poses, centre, radius_mm, radius_rad)
         w = self.weights[close]
