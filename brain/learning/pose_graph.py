@@ -7,8 +7,9 @@ Every constraint is one kind of factor, ``between(a, b, z, sigma)``: the pose of
 ``b`` seen from ``a`` should be ``z``, each of its three components with its own
 standard deviation. Odometry is such a factor between consecutive pictures; a
 place recognition ("these two pictures were taken at the same spot") is one with
-``z = 0`` and a large sigma along the viewing direction, because a picture fixes
-where the robot looks far better than how far it stood from what it saw.
+``z = 0`` and a larger sigma across the viewing direction than along it: stepping
+sideways in front of a wall shifts the view much as turning does, which the
+compass takes for a turn, while stepping towards the wall changes the view.
 
 ``relax`` is Gauss-Newton on the sparse normal equations with Cauchy weights
 (iteratively reweighted least squares), the way GTSAM and g2o solve the same

@@ -52,7 +52,9 @@ class MapSettings:
     placed at once; ``min_votes``: agreeing matches needed to place a window
     without odometry continuity; ``gate_mm``/``gate_deg``: how far a match may
     disagree with the current estimate and still count; ``same_place_*``: standard
-    deviations of a match [mm along the view, mm across it, deg];
+    deviations of a match [mm along the view, mm across it, deg] (the
+    defaults: about the 90th percentile of how far apart, along and across,
+    the default arena's matched pairs truly stood: 112 and 202 mm);
     ``odometry_*``: of an odometry step [fraction of its length or turn, deg/m
     of driving, floors in mm and deg].
     """
@@ -65,8 +67,8 @@ class MapSettings:
     gate_deg: float = 45.0
     vote_mm: float = 400.0
     vote_deg: float = 20.0
-    same_place_along_mm: float = 300.0
-    same_place_across_mm: float = 120.0
+    same_place_along_mm: float = 100.0
+    same_place_across_mm: float = 200.0
     same_place_deg: float = 6.0
     odometry_fraction: float = 0.05
     odometry_deg_per_m: float = 2.0
