@@ -31,7 +31,7 @@ Everything is in mm and radians; headings counter-clockwise from +x.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from typing import Callable
 
 import numpy as np
@@ -78,8 +78,6 @@ class MapSettings:
     exclude_steps: int = 3  # a match needs this many rows between the two pictures of one segment
     compass_neighbours: int = 16  # of these nearest, a pair whose strips agree at some shift is a match too
     compass_distance: float = 0.2
-    relax_passes: int = 2  # global relaxations, the matches gated again before each
-    loop_votes: int = 6  # agreeing matches that move a window off its drifted odometry (a loop closed)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -272,16 +270,6 @@ def _place_window(rows: np.ndarray, data: MapInput, partners, poses: np.ndarray,
         previous = -1
     initial = compose(transform, odom[rows])
     inlier = [(i, j) for i, j in matches if _agrees(initial[rows.searchsorted(i)], poses[j], settings)]
-    if previous >= 0 and len(inlier) < settings.min_votes:
-        # Back at a place seen long ago, the odometry has drifted past the gate:
-        # a vote of many matches closes the loop here (the global relaxation
-        # then bends the path since), not one that few of them agree on.
-        strict = replace(settings, min_votes=settings.loop_votes)
-        closing = _vote(matches, [turn[m] for m in matches], odom, poses, strict)
-        if closing is not None:
-            initial = compose(closing, odom[rows])
-            inlier = [(i, j) for i, j in matches if _agrees(initial[rows.searchsorted(i)], poses[j], settings)]
-            previous = -1
     local = {int(r): k for k, r in enumerate(rows)}
     fixed_rows = sorted({j for _, j in inlier} | ({int(previous)} if previous >= 0 else set()))
     for r in fixed_rows:
@@ -357,7 +345,7 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
     current = poses[rows].copy()
     iterations = 0
     kept = np.zeros((0, 2), dtype=np.int64)
-    for _ in range(settings.relax_passes):
+    for _ in range(2):
         gate = _gate(current[local[mi]], current[local[mj]], settings)
         factors = Factors()
         factors.add(local[consecutive], local[consecutive + 1], steps, sigmas, robust=False)
