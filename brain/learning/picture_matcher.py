@@ -37,7 +37,7 @@ class PictureMatcher:
     pictures': measured on fresh pictures at random free poses of the default
     arena, the first match lay within 500 mm and 45 deg of the truth for 80% by
     the compass against 44% by PHOG and thumbnail (2630 training pictures). It
-    compares every training picture (30 ms at 2630) up to ``compass_budget``
+    compares every training picture (about 15 ms at 2630) up to ``compass_budget``
     of them; beyond, see ``find``.
     """
 
@@ -51,10 +51,10 @@ class PictureMatcher:
         self.goal_sharpness = float(goal_sharpness)
         self.search_by_compass = bool(search_by_compass) and self.use_compass
         self.localize_sigma = float(localize_sigma)
-        self.compass_budget = 4096  # training pictures the compass may compare per picture (about 50 ms)
+        self.compass_budget = 4096  # training pictures the compass may compare per picture (about 20 ms)
         self.global_candidates = 256
         self._places = PlaceIndex(model.poses)
-        self._strips = CompassTable(model.appearances, model.appearance) if self.use_compass else None
+        self._strips = CompassTable(model.appearances, model.appearance) if model.appearance.strip_length else None
         self._goal_weighted: np.ndarray | None = None
         self.last_weighted: np.ndarray | None = None
         self.last_raw: np.ndarray | None = None

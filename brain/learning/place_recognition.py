@@ -189,17 +189,16 @@ class CompassTable:
         rows = np.arange(len(self.strips)) if among is None else np.asarray(among, dtype=np.int64)
         distance, turn = np.empty(len(rows)), np.empty(len(rows))
         for start in range(0, len(rows), block):
-            chunk = rows[start:start + block]
-            whole = among is None and len(chunk) == len(self.strips)
-            cross = (self.strips if whole else self.strips[chunk]) @ slid  # (K, shifts)
+            chunk = slice(start, start + block) if among is None else rows[start:start + block]  # a view, or gathered
+            cross = self.strips[chunk] @ slid  # (K, shifts)
             r_sum, r_sq = self.column_sums[chunk], self.column_squares[chunk]
             sb, sbb = r_sum[:, r0 + seen] - r_sum[:, r0], r_sq[:, r0 + seen] - r_sq[:, r0]
             dot = cross - sa * sb / n
             norms = np.sqrt(np.maximum(saa - sa * sa / n, 1e-12) * np.maximum(sbb - sb * sb / n, 1e-12))
             d = np.sqrt(np.maximum(2.0 - 2.0 * dot / norms, 0.0))
             best = np.argmin(d, axis=1)  # the first of equals, as for pairs
-            distance[start:start + len(chunk)] = d[np.arange(len(chunk)), best]
-            turn[start:start + len(chunk)] = np.radians(shifts[best] * self.settings.hfov_deg / width)
+            distance[start:start + len(d)] = d[np.arange(len(d)), best]
+            turn[start:start + len(d)] = np.radians(shifts[best] * self.settings.hfov_deg / width)
         return distance, turn
 
 
