@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from brain.learning.map_quality import trajectory_error
-from brain.learning.pose_graph import compose, inverse, wrap
+from brain.learning.pose_graph import compose, inverse, relative, wrap
 from brain.learning.pose_map import MapInput, action_motions, build_pose_map, dead_reckoning, segments_of
 from brain.learning.pose_model import PoseModel
 from brain.learning.place_recognition import same_spot_distance
@@ -203,3 +203,35 @@ def test_a_look_alike_goal_picture_gives_both_places_as_goal_hypotheses():
     places = [compose(inverse(to_map), h) for h in navigator._hypotheses]
     near = lambda target: any(math.hypot(*(p[:2] - target[:2])) < 500.0 for p in places)
     assert len(places) >= 2 and near(a) and near(b)
+
+
+def _two_laps(turn_slip: float) -> tuple[MapInput, np.ndarray]:
+    """Twice around a 6 x 3 m loop, the odometry counting each 90 deg turn
+    ``turn_slip`` more: back at the start, it is far past the gate."""
+    legs = (["move"] * 12 + ["left"] + ["move"] * 6 + ["left"]) * 2
+    script = [ACTIONS.index(a) for a in legs * 2]
+    true, odom = np.array([500.0, 500.0, 0.0]), np.zeros(3)
+    truth, odometry = [], []
+    for a in script:
+        truth.append(true.copy())
+        odometry.append(odom.copy())
+        motion = np.array(MOTIONS[ACTIONS[a]])
+        true = compose(true, motion)
+        odom = compose(odom, motion * [1.0, 1.0, 1.0 + turn_slip])
+    truth = np.array(truth)
+    n = len(truth)
+    return MapInput(Appearance(seed=1)(truth), np.array(odometry), np.zeros(n, dtype=np.int64),
+                    np.array(script), np.zeros(n, dtype=bool)), truth
+
+
+def test_a_loop_closed_after_the_odometry_drifted_past_the_gate_bends_the_path_since():
+    data, truth = _two_laps(turn_slip=0.15)
+    second_lap = len(truth) // 2  # truly back at the first picture's pose
+    drift = relative(data.odometry[0], data.odometry[second_lap])
+    assert math.hypot(drift[0], drift[1]) > 2 * MapSettings().gate_mm
+    closed = build_pose_map(data)
+    never = build_pose_map(data, MapSettings(loop_votes=10 ** 6))  # no vote may close a loop
+    assert trajectory_error(never.poses, truth).rmse_mm > 1000.0
+    assert trajectory_error(closed.poses, truth).rmse_mm < 0.1 * trajectory_error(never.poses, truth).rmse_mm
+    aligned = compose(_alignment(closed.poses, truth), closed.poses)
+    assert math.hypot(*(aligned[second_lap, :2] - truth[second_lap, :2])) < 150.0

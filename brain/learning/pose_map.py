@@ -19,11 +19,16 @@ RatSLAM's experience map and SPTM's graph of observations:
    vote: every match implies a transform from the segment's odometry frame into
    the map, and the transform most matches agree on (at least ``min_votes``) wins.
    Matches that agree with the window's pose become loop closures, and the
-   window is relaxed against the fixed poses already placed.
+   window is relaxed against the fixed poses already placed. Back at a place
+   seen long ago the odometry may have drifted past the gate: a window whose
+   odometry finds fewer than ``min_votes`` matches within it is placed by a
+   vote of at least ``loop_votes`` agreeing matches instead (a loop closed; the
+   global relaxation then bends the path since).
 4. **Relaxation.** One pose graph of every placed picture (odometry factors,
-   Cauchy-robust loop closures) relaxed globally, twice, re-gating the matches
-   in between: heading drift is corrected by the loop closures, never by
-   assuming that a commanded turn was exact.
+   Cauchy-robust loop closures) relaxed globally, then again after gating the
+   matches on the relaxed poses (``relax_passes``; the later passes start at an
+   optimum and take ``regate_iterations`` steps): heading drift is corrected by
+   the loop closures, never by assuming that a commanded turn was exact.
 
 Everything is in mm and radians; headings counter-clockwise from +x.
 """
@@ -31,7 +36,7 @@ Everything is in mm and radians; headings counter-clockwise from +x.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -78,6 +83,9 @@ class MapSettings:
     exclude_steps: int = 3  # a match needs this many rows between the two pictures of one segment
     compass_neighbours: int = 16  # of these nearest, a pair whose strips agree at some shift is a match too
     compass_distance: float = 0.2
+    relax_passes: int = 2  # global relaxations, the matches gated again before each
+    regate_iterations: int = 2  # Gauss-Newton steps of each relaxation after the first (it starts at an optimum)
+    loop_votes: int = 6  # agreeing matches that move a window off its drifted odometry (a loop closed)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -270,6 +278,16 @@ def _place_window(rows: np.ndarray, data: MapInput, partners, poses: np.ndarray,
         previous = -1
     initial = compose(transform, odom[rows])
     inlier = [(i, j) for i, j in matches if _agrees(initial[rows.searchsorted(i)], poses[j], settings)]
+    if previous >= 0 and len(inlier) < settings.min_votes:
+        # Back at a place seen long ago, the odometry has drifted past the gate:
+        # a vote of many matches closes the loop here (the global relaxation
+        # then bends the path since), not one that few of them agree on.
+        strict = replace(settings, min_votes=settings.loop_votes)
+        closing = _vote(matches, [turn[m] for m in matches], odom, poses, strict)
+        if closing is not None:
+            initial = compose(closing, odom[rows])
+            inlier = [(i, j) for i, j in matches if _agrees(initial[rows.searchsorted(i)], poses[j], settings)]
+            previous = -1
     local = {int(r): k for k, r in enumerate(rows)}
     fixed_rows = sorted({j for _, j in inlier} | ({int(previous)} if previous >= 0 else set()))
     for r in fixed_rows:
@@ -345,13 +363,14 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
     current = poses[rows].copy()
     iterations = 0
     kept = np.zeros((0, 2), dtype=np.int64)
-    for _ in range(2):
+    for done in range(settings.relax_passes):
         gate = _gate(current[local[mi]], current[local[mj]], settings)
         factors = Factors()
         factors.add(local[consecutive], local[consecutive + 1], steps, sigmas, robust=False)
         factors.add(local[mj[gate]], local[mi[gate]], _same_place(turn[gate]), _same_place_sigma(settings),
                     robust=True)
-        result = relax(current, factors, fixed=(int(local[anchor]),))
+        steps_allowed = 30 if done == 0 else settings.regate_iterations
+        result = relax(current, factors, fixed=(int(local[anchor]),), iterations=steps_allowed)
         current = result.poses
         iterations += result.iterations
         kept = np.stack([mi[gate][result.inlier], mj[gate][result.inlier]], axis=1)
