@@ -6,7 +6,8 @@ length that varies smoothly with the true pose), this measures in one run:
 
 * building the pose map (place recognition with the compass, placement,
   relaxation) from the pictures' appearances and odometry (features excluded:
-  they come from the cache);
+  they come from the cache), and how far the map lies from the wander's truth
+  (ATE: a fast build of a broken map is no win);
 * the peak memory of that build (ru_maxrss of a child process per size);
 * localization + next action per picture of the pose navigator, next to the
   thesis navigator (``Navigator``, 256 cluster states, belief filter) in the same
@@ -28,6 +29,7 @@ import time
 
 import numpy as np
 
+from brain.learning.map_quality import trajectory_error
 from brain.learning.place_recognition import AppearanceSettings
 from brain.learning.pose_graph import compose
 from brain.learning.pose_map import MapInput, MapSettings, action_motions, build_pose_map, segments_of
@@ -72,8 +74,10 @@ def build(n: int) -> dict:
     began = time.perf_counter()
     result = build_pose_map(data, MapSettings())
     seconds = time.perf_counter() - began
+    error = trajectory_error(result.poses, truth)
     return {"pictures": n, "build_s": seconds, "placed": int(result.placed.sum()),
             "loop_closures": int(len(result.loop_closures)),
+            "map_ate_mm": error.rmse_mm, "map_heading_deg": error.heading_rmse_deg,
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
 
@@ -137,7 +141,8 @@ def main() -> None:
             row.update(json.loads(done.stdout.strip().splitlines()[-1]))
         rows.append(row)
         print(f"{n:6d} pictures: map built in {row['build_s']:.1f} s (peak {row['peak_rss_mb']:.0f} MB, "
-              f"{row['loop_closures']} loop closures); per picture: pose navigator {row['pose_navigator_ms']:.2f} ms, "
+              f"{row['loop_closures']} loop closures, ATE {row['map_ate_mm']:.0f} mm, "
+              f"heading {row['map_heading_deg']:.1f} deg); per picture: pose navigator {row['pose_navigator_ms']:.2f} ms, "
               f"thesis navigator {row['thesis_navigator_ms']:.2f} ms "
               f"({row['pose_navigator_ms'] / row['thesis_navigator_ms']:.1f}x)")
     if args.json:
