@@ -2,7 +2,9 @@
 
 Columns, per method: runs; success by ground truth with its 95% Wilson interval;
 false "reached" (the brain stopped, believing it arrived, where it was not);
-median actions when it arrives; the median length of the shortest action path
+stops within half the tolerance (250 mm of the goal: how precisely it stops, as
+a robot that stops one lattice step off and drifts inside 500 mm still counts
+as a success); median actions when it arrives; the median length of the shortest action path
 from each run's start (what a robot that knew where it stood could do: the yardstick
 for the column before); median robot time when it arrives; wall time spent.
 
@@ -104,6 +106,7 @@ class ScoreRow:
     successes: int
     interval: tuple[float, float]  # 95% Wilson interval of the success rate
     false_reached: int
+    close_stops: int  # stopped within ``close_mm`` of the goal (by ground truth)
     median_actions: float | None  # of the runs that arrived
     median_shortest: float | None  # shortest action path from each run's start
     median_time_s: float | None  # [s] robot time, of the runs that arrived
@@ -111,7 +114,7 @@ class ScoreRow:
 
 
 def scoreboard(results: list[RunResult], shortest: dict[tuple[str, str], int | None],
-               wall_s: dict[str, float] | None = None) -> list[ScoreRow]:
+               wall_s: dict[str, float] | None = None, close_mm: float = 250.0) -> list[ScoreRow]:
     """One row per method, in the order the methods first ran. ``shortest`` maps
     (start, goal) to the shortest path's length (None: none found)."""
     rows = []
@@ -123,6 +126,7 @@ def scoreboard(results: list[RunResult], shortest: dict[tuple[str, str], int | N
         rows.append(ScoreRow(
             method=method, runs=len(runs), successes=len(wins), interval=wilson_interval(len(wins), len(runs)),
             false_reached=sum(r.reached and not r.truly_at_goal for r in runs),
+            close_stops=sum(r.reached and r.final_error_mm <= close_mm for r in runs),
             median_actions=statistics.median(r.actions for r in wins) if wins else None,
             median_shortest=statistics.median(paths) if paths else None,
             median_time_s=statistics.median(r.time_s for r in wins) if wins else None,
@@ -139,9 +143,9 @@ def _number(value: float | None, digits: int = 1) -> str:
 def scoreboard_table(rows: list[ScoreRow]) -> str:
     """The rows as a Markdown table (paste it into the README as it is)."""
     lines = ["| method | runs | success by ground truth (95% Wilson interval) | false \"reached\" "
-             "| median actions when it arrives | median shortest path [actions] | median robot time when it arrives [s] "
+             "| stopped within 250 mm | median actions when it arrives | median shortest path [actions] | median robot time when it arrives [s] "
              "| wall time [s] |",
-             "|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|"]
     for row in rows:
         low, high = row.interval
         rate = 100.0 * row.successes / row.runs if row.runs else 0.0
@@ -149,6 +153,6 @@ def scoreboard_table(rows: list[ScoreRow]) -> str:
         lines.append(
             f"| {METHOD_LABELS.get(row.method, row.method)} | {row.runs} "
             f"| {row.successes} ({rate:.0f}%, {100 * low:.0f}-{100 * high:.0f}%) "
-            f"| {row.false_reached} ({false_rate:.0f}%) | {_number(row.median_actions)} "
+            f"| {row.false_reached} ({false_rate:.0f}%) | {row.close_stops} | {_number(row.median_actions)} "
             f"| {_number(row.median_shortest)} | {_number(row.median_time_s, 0)} | {_number(row.wall_s, 0)} |")
     return "\n".join(lines)

@@ -51,20 +51,21 @@ def test_no_path_to_a_pose_off_the_lattice_with_no_tolerance(world):
     assert shortest_action_path(world, start, off, at_goal_mm=1.0, at_goal_deg=1.0) is None
 
 
-def _run(method, start, success, reached, actions, time_s=10.0):
-    return RunResult("s1", start, "goal", method, 0, reached, success, actions, time_s, "", 0.0)
+def _run(method, start, success, reached, actions, time_s=10.0, final_error_mm=100.0):
+    return RunResult("s1", start, "goal", method, 0, reached, success, actions, time_s, "", final_error_mm)
 
 
 def test_rows_compare_methods_on_the_same_starts():
-    results = [_run("pose-map", "a", True, True, 12), _run("pose-map", "b", False, True, 30),
+    results = [_run("pose-map", "a", True, True, 12), _run("pose-map", "b", False, True, 30, final_error_mm=600.0),
                _run("pose-map", "a", True, True, 20, 30.0), _run("random", "a", False, False, 100),
-               _run("random", "b", False, False, 100), _run("random", "a", True, True, 60)]
+               _run("random", "b", False, False, 100), _run("random", "a", True, True, 60, final_error_mm=400.0)]
     rows = scoreboard(results, {("a", "goal"): 10, ("b", "goal"): 6}, {"pose-map": 3.0})
     pose, rand = rows
     assert (pose.method, pose.runs, pose.successes, pose.false_reached) == ("pose-map", 3, 2, 1)
     assert pose.median_actions == 16 and pose.median_time_s == 20.0 and pose.median_shortest == 10
     assert 0.2 < pose.interval[0] < 0.67 < pose.interval[1] <= 1.0
     assert (rand.successes, rand.false_reached, rand.median_actions, rand.wall_s) == (1, 0, 60, None)
+    assert (pose.close_stops, rand.close_stops) == (2, 0)  # a false stop and a stop 400 mm off are not close
     table = scoreboard_table(rows)
-    assert "| Pose map (vision + odometry) | 3 | 2 (67%," in table
+    assert "| Pose map (vision + odometry) | 3 | 2 (67%," in table and "| 1 (33%) | 2 |" in table
     assert table.count("\n") == 3
