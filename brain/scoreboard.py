@@ -106,15 +106,18 @@ class ScoreRow:
     successes: int
     interval: tuple[float, float]  # 95% Wilson interval of the success rate
     false_reached: int
-    close_stops: int  # stopped within ``close_mm`` of the goal (by ground truth)
+    close_stops: int  # stopped within CLOSE_STOP_MM of the goal (by ground truth)
     median_actions: float | None  # of the runs that arrived
     median_shortest: float | None  # shortest action path from each run's start
     median_time_s: float | None  # [s] robot time, of the runs that arrived
     wall_s: float | None  # [s] real time spent on this method's runs
 
 
+CLOSE_STOP_MM = 250.0  # half the ground-truth tolerance
+
+
 def scoreboard(results: list[RunResult], shortest: dict[tuple[str, str], int | None],
-               wall_s: dict[str, float] | None = None, close_mm: float = 250.0) -> list[ScoreRow]:
+               wall_s: dict[str, float] | None = None) -> list[ScoreRow]:
     """One row per method, in the order the methods first ran. ``shortest`` maps
     (start, goal) to the shortest path's length (None: none found)."""
     rows = []
@@ -126,7 +129,7 @@ def scoreboard(results: list[RunResult], shortest: dict[tuple[str, str], int | N
         rows.append(ScoreRow(
             method=method, runs=len(runs), successes=len(wins), interval=wilson_interval(len(wins), len(runs)),
             false_reached=sum(r.reached and not r.truly_at_goal for r in runs),
-            close_stops=sum(r.reached and r.final_error_mm <= close_mm for r in runs),
+            close_stops=sum(r.reached and r.final_error_mm <= CLOSE_STOP_MM for r in runs),
             median_actions=statistics.median(r.actions for r in wins) if wins else None,
             median_shortest=statistics.median(paths) if paths else None,
             median_time_s=statistics.median(r.time_s for r in wins) if wins else None,
@@ -143,8 +146,8 @@ def _number(value: float | None, digits: int = 1) -> str:
 def scoreboard_table(rows: list[ScoreRow]) -> str:
     """The rows as a Markdown table (paste it into the README as it is)."""
     lines = ["| method | runs | success by ground truth (95% Wilson interval) | false \"reached\" "
-             "| stopped within 250 mm | median actions when it arrives | median shortest path [actions] | median robot time when it arrives [s] "
-             "| wall time [s] |",
+             f"| stopped within {CLOSE_STOP_MM:.0f} mm | median actions when it arrives "
+             "| median shortest path [actions] | median robot time when it arrives [s] | wall time [s] |",
              "|---|---|---|---|---|---|---|---|---|"]
     for row in rows:
         low, high = row.interval

@@ -13,7 +13,7 @@ from brain.learning.pose_model import PoseModel
 from brain.learning.place_recognition import same_spot_distance
 from brain.learning.pose_map import MapSettings
 from brain.learning.pose_navigator import PoseNavigator
-from tests.synthetic_rooms import ACTIONS, MOTIONS, SETTINGS, Appearance, wander
+from tests.synthetic_rooms import ACTIONS, MOTIONS, SETTINGS, Appearance, Walk, wander
 
 
 def _map_input(walks, appearance, blind=()):
@@ -205,7 +205,7 @@ def test_a_look_alike_goal_picture_gives_both_places_as_goal_hypotheses():
     assert len(places) >= 2 and near(a) and near(b)
 
 
-def _two_laps(turn_slip: float) -> tuple[MapInput, np.ndarray]:
+def _two_laps(turn_slip: float) -> Walk:
     """Twice around a 6 x 3 m loop, the odometry counting each 90 deg turn
     ``turn_slip`` more: back at the start, it is far past the gate."""
     legs = (["move"] * 12 + ["left"] + ["move"] * 6 + ["left"]) * 2
@@ -218,14 +218,11 @@ def _two_laps(turn_slip: float) -> tuple[MapInput, np.ndarray]:
         motion = np.array(MOTIONS[ACTIONS[a]])
         true = compose(true, motion)
         odom = compose(odom, motion * [1.0, 1.0, 1.0 + turn_slip])
-    truth = np.array(truth)
-    n = len(truth)
-    return MapInput(Appearance(seed=1)(truth), np.array(odometry), np.zeros(n, dtype=np.int64),
-                    np.array(script), np.zeros(n, dtype=bool)), truth
+    return Walk(np.array(truth), np.array(odometry), np.array(script), ["done"] * len(script))
 
 
 def test_a_loop_closed_after_the_odometry_drifted_past_the_gate_bends_the_path_since():
-    data, truth = _two_laps(turn_slip=0.15)
+    data, truth = _map_input([_two_laps(turn_slip=0.15)], Appearance(seed=1))
     second_lap = len(truth) // 2  # truly back at the first picture's pose
     drift = relative(data.odometry[0], data.odometry[second_lap])
     assert math.hypot(drift[0], drift[1]) > 2 * MapSettings().gate_mm

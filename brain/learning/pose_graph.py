@@ -103,8 +103,11 @@ class RelaxResult:
     inlier: np.ndarray  # per robust factor: its Cauchy weight > 0.5 at the end
 
 
+GAUSS_NEWTON_STEPS = 30  # at most, per relaxation, unless told otherwise
+
+
 def relax(poses: np.ndarray, factors: Factors, fixed=(0,), cauchy_scale: float = 3.0,
-          iterations: int = 30, tolerance: float = 1e-4) -> RelaxResult:
+          iterations: int = GAUSS_NEWTON_STEPS, tolerance: float = 1e-4) -> RelaxResult:
     """The poses that best explain every factor, robust ones Cauchy-weighted with
     ``cauchy_scale`` standard deviations; poses in ``fixed`` stay where they are
     (at least one, to pin the frame)."""

@@ -43,7 +43,7 @@ import numpy as np
 
 from brain.learning.errors import LearningError
 from brain.learning.place_recognition import AppearanceSettings, compass_pairs, matching_part, nearest
-from brain.learning.pose_graph import Factors, compose, inverse, relative, relax, wrap
+from brain.learning.pose_graph import GAUSS_NEWTON_STEPS, Factors, compose, inverse, relative, relax, wrap
 
 Report = Callable[[str], None]
 
@@ -277,7 +277,10 @@ def _place_window(rows: np.ndarray, data: MapInput, partners, poses: np.ndarray,
             return False
         previous = -1
     initial = compose(transform, odom[rows])
-    inlier = [(i, j) for i, j in matches if _agrees(initial[rows.searchsorted(i)], poses[j], settings)]
+    def agreeing(initial: np.ndarray) -> list[tuple[int, int]]:
+        return [(i, j) for i, j in matches if _agrees(initial[rows.searchsorted(i)], poses[j], settings)]
+
+    inlier = agreeing(initial)
     if previous >= 0 and len(inlier) < settings.min_votes:
         # Back at a place seen long ago, the odometry has drifted past the gate:
         # a vote of many matches closes the loop here (the global relaxation
@@ -286,7 +289,7 @@ def _place_window(rows: np.ndarray, data: MapInput, partners, poses: np.ndarray,
         closing = _vote(matches, [turn[m] for m in matches], odom, poses, strict)
         if closing is not None:
             initial = compose(closing, odom[rows])
-            inlier = [(i, j) for i, j in matches if _agrees(initial[rows.searchsorted(i)], poses[j], settings)]
+            inlier = agreeing(initial)
             previous = -1
     local = {int(r): k for k, r in enumerate(rows)}
     fixed_rows = sorted({j for _, j in inlier} | ({int(previous)} if previous >= 0 else set()))
@@ -369,7 +372,7 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
         factors.add(local[consecutive], local[consecutive + 1], steps, sigmas, robust=False)
         factors.add(local[mj[gate]], local[mi[gate]], _same_place(turn[gate]), _same_place_sigma(settings),
                     robust=True)
-        steps_allowed = 30 if done == 0 else settings.regate_iterations
+        steps_allowed = GAUSS_NEWTON_STEPS if done == 0 else settings.regate_iterations
         result = relax(current, factors, fixed=(int(local[anchor]),), iterations=steps_allowed)
         current = result.poses
         iterations += result.iterations
