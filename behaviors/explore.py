@@ -25,6 +25,7 @@ import numpy as np
 from behaviors.base import ActionResult, ActionSet, Behaviour, Status
 from behaviors.escape import BodyShape, WedgeWatch, clear_actions
 from behaviors.frontier import FrontierMap
+from behaviors.wall_compass import WallCompass
 from memory import names
 
 log = logging.getLogger("behaviors.explore")
@@ -41,9 +42,12 @@ def allowed_actions(names: list[str], last_action: str | None) -> list[str]:
 class Explore(Behaviour):
     def __init__(self, actions: ActionSet, steps: int, seed: int, timeout_s: float, memory=None,
                  strategy: str = "random", escape_after: int = 0, shape: BodyShape | None = None,
-                 step_mm: float = 500.0, turn_deg: float = 90.0, memory_pictures: int = 400) -> None:
+                 step_mm: float = 500.0, turn_deg: float = 90.0, memory_pictures: int = 400,
+                 wall_compass: bool = True) -> None:
         """``memory``: where the sonar and the odometry are read (the frontier
-        strategy and the escapes need it)."""
+        strategy and the escapes need it); ``wall_compass``: the frontier strategy
+        plans on odometry whose heading the walls correct (``behaviors.wall_compass``),
+        given the sonar ring's poses (``shape``)."""
         super().__init__("explore")
         if strategy not in STRATEGIES:
             raise ValueError(f"exploration strategy must be one of {', '.join(STRATEGIES)}, not {strategy!r}")
@@ -64,6 +68,8 @@ class Explore(Behaviour):
         self._last_blocked: str | None = None  # the action of the last blocked outcome
         self._last_blocked_safety = False  # ... and it was the safety back-off
         self.map = FrontierMap(actions.steps, step_mm, turn_deg, memory_pictures=memory_pictures) if strategy == "frontier" else None
+        self.compass = (WallCompass(shape.sonar_poses, axis_deg=turn_deg)
+                        if self.map is not None and wall_compass and shape is not None and shape.sonar_poses else None)
         self._origin_set = False
         self._start_pose = None  # odometry when the present request was chosen
         self.random_fallbacks = 0  # frontier choices made at random: nothing unphotographed in reach
@@ -130,6 +136,8 @@ class Explore(Behaviour):
             return Status.SUCCESS
         if self.request is None:
             pose = self._latest(names.ROBOT_POSE)
+            if self.compass is not None and pose is not None:
+                pose = self.compass.update(pose, self._latest(names.ROBOT_SONAR))
             if self.map is not None and pose is not None and not self._origin_set:
                 self.map.origin = tuple(float(v) for v in pose)
                 self._origin_set = True
@@ -174,4 +182,7 @@ class Explore(Behaviour):
             summary["random_fallbacks"] = self.random_fallbacks
             summary["first_fallback_at"] = self.first_fallback_at
             summary["covered_at"] = self.covered_at
+        if self.compass is not None:
+            summary["heading_corrections"] = self.compass.corrections
+            summary["compass_readings"] = self.compass.readings
         return summary

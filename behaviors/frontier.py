@@ -42,8 +42,9 @@ class FrontierMap:
         counts (odometry's heading drifts a few degrees a turn, so an old
         photograph's lattice pose is no longer where the robot stood);
         ``max_search``: lattice poses a plan looks at, at most; ``give_up_after``:
-        how many choices of one goal pose, without photographing it, before it is
-        given up."""
+        how many choices of one goal pose beyond the actions of the path first
+        planned to it, without photographing it, before it is given up (a far
+        goal is chosen once per step of the way)."""
         self.step_mm = float(step_mm)
         self.turn_deg = float(turn_deg)
         self.headings = max(1, round(360.0 / self.turn_deg))
@@ -58,7 +59,7 @@ class FrontierMap:
         self.blocked: dict[tuple[Pose, str], int] = {}  # (lattice pose, action) -> the picture's number
         self.pictures = 0
         self.seen_ever: set[Pose] = set()
-        self.goal_tries: dict[Pose, int] = {}  # lattice pose -> times chosen as the goal since last photographed
+        self.goal_budget: dict[Pose, int] = {}  # lattice pose -> choices as the goal left before it is given up
         self.covered_at: int | None = None  # pictures when a whole search first found nothing never photographed
         self._here: Pose | None = None  # the lattice pose of the last picture
         self._arrived = 0  # the number of the first picture at ``_here`` in the present stay
@@ -97,7 +98,7 @@ class FrontierMap:
         for key in keys:
             new += not self._recent(self.photographed.get(key))
             self.photographed[key] = self.pictures
-            self.goal_tries.pop(key, None)
+            self.goal_budget.pop(key, None)
             self.seen_ever.add(key)
         return new
 
@@ -129,18 +130,19 @@ class FrontierMap:
         """(first action, goal pose) of a shortest path to the nearest lattice pose
         never photographed, else to the nearest not photographed recently;
         ``allowed``: the actions the first step may take (the rest of the path may
-        use any not blocked). A pose chosen ``give_up_after`` times and still not
-        photographed is no goal any more (behind a wall, most likely: walls are only
+        use any not blocked). A pose chosen ``give_up_after`` times more than the
+        actions first planned to it, and still not photographed, is no goal any more (behind a wall, most likely: walls are only
         learnt by bumping). None when no goal is within reach."""
         start = self.lattice_pose(odom_pose)
         first_of: dict[Pose, str | None] = {start: None}
+        depth: dict[Pose, int] = {start: 0}
         queue = deque([start])
         stale: Pose | None = None
         while queue and len(first_of) < self.max_search:
             pose = queue.popleft()
-            if pose != start and self.goal_tries.get(pose, 0) < self.give_up_after:
+            if pose != start and self.goal_budget.get(pose, 1) > 0:
                 if pose not in self.seen_ever:
-                    return self._chosen(first_of[pose], pose)
+                    return self._chosen(first_of[pose], pose, depth[pose])
                 if stale is None and not self._recent(self.photographed.get(pose)):
                     stale = pose
             for name in self.moves:
@@ -149,11 +151,12 @@ class FrontierMap:
                 nxt = self.after(pose, name)
                 if nxt not in first_of:
                     first_of[nxt] = first_of[pose] or name
+                    depth[nxt] = depth[pose] + 1
                     queue.append(nxt)
         if self.covered_at is None and not queue and len(first_of) >= len(self.seen_ever):
             self.covered_at = self.pictures  # every way out is known blocked: not merely boxed in where it stands
-        return None if stale is None else self._chosen(first_of[stale], stale)
+        return None if stale is None else self._chosen(first_of[stale], stale, depth[stale])
 
-    def _chosen(self, action: str, goal: Pose) -> tuple[str, Pose]:
-        self.goal_tries[goal] = self.goal_tries.get(goal, 0) + 1
+    def _chosen(self, action: str, goal: Pose, actions_away: int) -> tuple[str, Pose]:
+        self.goal_budget[goal] = self.goal_budget.get(goal, actions_away + self.give_up_after) - 1
         return action, goal

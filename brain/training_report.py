@@ -71,6 +71,9 @@ def summary_lines(summary: dict) -> list[str]:
     lines = [f"exploration: {summary['strategy']}; {summary.get('escapes', 0)} wedges, "
              f"{summary.get('escaped', 0)} escaped; {summary.get('blocked_outcomes', 0)} blocked outcomes, "
              f"longest run {summary.get('longest_blocked_run_logged', summary.get('longest_blocked_run'))}"]
+    if summary.get("heading_corrections") is not None:
+        lines[0] += (f"; heading corrected by the walls at {summary['heading_corrections']} of "
+                     f"{summary['compass_readings']} standstills")
     covered = summary.get("coverage")
     if covered:
         reached = ", ".join(f"{share} after {n} actions" if n is not None else f"{share} not reached"

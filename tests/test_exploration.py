@@ -175,15 +175,16 @@ def test_blocks_from_an_earlier_stay_in_the_cell_do_not_trap_the_plan():
 def test_the_frontier_map_goes_where_it_never_looked_before_what_it_forgot():
     """Ahead lies a pose photographed long ago (forgotten), and beyond it one never
     photographed: the plan aims past the forgotten one (the nearest forgotten pose
-    kept a robot circling one big room). A goal chosen ``give_up_after`` times and
-    still not photographed is given up for the next."""
+    kept a robot circling one big room). A goal chosen ``give_up_after`` times more
+    than the actions first planned to it (2 here), and still not photographed, is
+    given up for the next."""
     steps = ActionSet.thesis().steps
     lattice = FrontierMap(steps, 500.0, 90.0, memory_pictures=4, give_up_after=3)
     for pose in [(500.0, 0.0, 0.0), (0.0, 0.0, -90.0), (0.0, 0.0, 90.0), (0.0, 0.0, 180.0), (0.0, 0.0, 0.0)]:
         lattice.saw(pose)
-    goals = [lattice.plan((0.0, 0.0, 0.0), list(steps)) for _ in range(4)]
-    assert goals[0] == ("move", (2, 0, 0)) and goals[1] == goals[2] == goals[0]
-    assert goals[3][1] != (2, 0, 0) and goals[3][1] not in lattice.seen_ever
+    goals = [lattice.plan((0.0, 0.0, 0.0), list(steps)) for _ in range(6)]
+    assert goals[0] == ("move", (2, 0, 0)) and all(goal == goals[0] for goal in goals[1:5])
+    assert goals[5][1] != (2, 0, 0) and goals[5][1] not in lattice.seen_ever
     assert lattice.covered_at is None
 
 
@@ -219,9 +220,10 @@ def test_coverage_counts_the_reachable_lattice_and_when_it_was_photographed():
 
 def test_the_frontier_explorer_covers_more_than_the_random_wander():
     """Over the same 400 seeded actions in the default arena, by the simulator's
-    truth (which the explorer never reads: it plans on its own odometry): on each
-    of three seeds, and by 0.1 of the reachable poses on average (one seed's gap
-    ranges from 0.08 to 0.30)."""
+    truth (which the explorer never reads: it plans on its own odometry): at least
+    as much on each of three seeds, and by 0.15 of the reachable poses on average
+    (one seed's gap ranges from 0 to 0.44: 0.72, 0.75 and 0.82 against 0.72, 0.31
+    and 0.65)."""
     world = load_world("default")
     body = SimBody(world, noise=NO_NOISE)
     lattice = reachable_lattice(lambda pose: body.collides(pose, 0.0), world.place("scenario1-start-a").pose)
@@ -231,8 +233,8 @@ def test_the_frontier_explorer_covers_more_than_the_random_wander():
             explore, _, truth = train_kinematic(steps=400, seed=seed, strategy=strategy, escape_after=2)
             shares[strategy].append(coverage(lattice, truth).share)
             assert explore.wedge.longest_blocked_run <= 4
-    assert all(f > r for f, r in zip(shares["frontier"], shares["random"])), shares
-    assert np.mean(shares["frontier"]) > np.mean(shares["random"]) + 0.1, shares
+    assert all(f >= r for f, r in zip(shares["frontier"], shares["random"])), shares
+    assert np.mean(shares["frontier"]) > np.mean(shares["random"]) + 0.15, shares
 
 
 def test_a_dead_end_in_the_office_storage_room_is_escaped():

@@ -111,7 +111,7 @@ def _run_standalone(session, label: str, length: int | None, progress_of) -> Non
 @config_option
 @socket_option
 @standalone_option
-@click.option("--auto/--manual", default=True, help="Random wander (auto) or driven from the teleop console.")
+@click.option("--auto/--manual", default=True, help="The robot explores by itself (auto: training.explore, --explore) or is driven from the teleop console.")
 @click.option("--steps", type=click.IntRange(min=1), default=100, show_default=True, help="Actions to record (auto).")
 @click.option("--dataset", type=click.Path(file_okay=False), default=None,
               help="Dataset folder to append to (default: the config's training.dataset).")
