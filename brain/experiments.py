@@ -23,8 +23,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
-
 from brain.config import BrainConfig
 from brain.experiment_results import (METHOD_LABELS, method_totals, results_table, wilson_interval,
                                       write_results_json, write_trails)
@@ -65,10 +63,11 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
                    test_world: str | None, clusters: str, method: str, pca: int, seed: int,
                    dataset: Path | None = None, goal_tolerance: float = 0.0,
                    pose_options: dict | None = None, model: Path | None = None,
-                   console: ExperimentConsole = ExperimentConsole()) -> dict:
+                   console: ExperimentConsole = ExperimentConsole(), workers: int = 1) -> dict:
     """Train (unless ``dataset`` or ``model`` is given: reuse it), process (unless
     ``model`` is given), navigate every scenario ``runs`` times per planner in
-    ``methods``; show the tables and the scoreboard on ``console``."""
+    ``methods`` (in ``workers`` processes: the same table); show the tables and the
+    scoreboard on ``console``."""
     from brain.learning.states import estimate_cluster_count
     from brain.map_report import describe_pose_map, map_truth, world_to_map
     from brain.processing import ProcessOptions, ProcessSummary, build_model
@@ -81,7 +80,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     if model is not None:
         return _navigate(config, out, steps, runs, methods, test_world, clusters, method, seed, goal_tolerance,
                          pose_options, Path(model), {}, _load_built(Path(model), methods, console),
-                         {"model": str(model)}, console)
+                         {"model": str(model)}, console, workers)
     model_folder = out / "model"
     timings = {}
 
@@ -89,7 +88,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     if dataset is None:
         dataset = out / "dataset"
         with RobotSession(config) as session:
-            with console.progress("training (random wander)", steps) as advance:
+            with console.progress(f"training ({config.training.explore})", steps) as advance:
                 train(session, steps, dataset, advance)
             timings["train_s"] = time.perf_counter() - began
             console.note(f"trained: {steps} actions in {session.clock.now():.0f} s of robot time "
@@ -128,7 +127,8 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         w2m = world_to_map(pose_model, truth)
 
     return _navigate(config, out, steps, runs, methods, test_world, clusters, method, seed, goal_tolerance,
-                     pose_options, model_folder, timings, (model, map_report, w2m), {"dataset": str(dataset)}, console)
+                     pose_options, model_folder, timings, (model, map_report, w2m), {"dataset": str(dataset)}, console,
+                     workers)
 
 
 def _load_built(folder: Path, methods: list[str], console: ExperimentConsole):
@@ -149,52 +149,32 @@ def _load_built(folder: Path, methods: list[str], console: ExperimentConsole):
 
 def _navigate(config: BrainConfig, out: Path, steps: int, runs: int, methods: list[str], test_world: str | None,
               clusters: str, method: str, seed: int, goal_tolerance: float, pose_options: dict,
-              model_folder: Path, timings: dict, built, source: dict, console: ExperimentConsole) -> dict:
+              model_folder: Path, timings: dict, built, source: dict, console: ExperimentConsole,
+              workers: int = 1) -> dict:
     """Navigate every scenario start ``runs`` times per method with the model in
     ``model_folder``; show the per-start tables and the scoreboard; write trails
     and results.json."""
-    from brain.learning.pose_graph import inverse
-    from brain.navigators import open_navigator
+    from brain.navigation_pool import PlannedRun, RunSetting, run_plan
     from brain.scoreboard import scoreboard, scoreboard_table, shortest_action_path
     from brain.worlds import with_world
 
     model, map_report, w2m = built
     navigation_config = with_world(config, test_world)
-    results = []
-    wall_s: dict[str, float] = {}
     shortest: dict[tuple[str, str], int | None] = {}
     began = time.perf_counter()
     with RobotSession(navigation_config) as session:
         world = session.arena.world
-        plan = [(sc, st, g, m, r) for sc, st, g in scenario_runs(world) for m in methods for r in range(runs)]
         for _scenario, start, goal in scenario_runs(world):
             path = shortest_action_path(world, world.places[start].pose, world.places[goal].pose,
                                         config.training.step_mm, config.training.turn_deg, body=session.arena.body)
             shortest[(start, goal)] = None if path is None else len(path)
 
         # Every (start, run) its own seed, the same for every method: they meet the same world.
-        start_index = {(sc, start): k for k, (sc, start, _g) in enumerate(scenario_runs(world))}
+        plan = [PlannedRun(sc, st, g, m, r, (seed, k, r)) for k, (sc, st, g) in enumerate(scenario_runs(world))
+                for m in methods for r in range(runs)]
+        setting = RunSetting(config, navigation_config, model_folder, goal_tolerance, pose_options, w2m)
         with console.progress("navigating", len(plan)) as advance:
-            for scenario, start, goal, nav_method, run in plan:
-                run_seed = [seed, start_index[(scenario, start)], run]
-
-                def factory(planner=nav_method, run_seed=run_seed):
-                    rng = np.random.default_rng(run_seed)
-                    if planner in ("pose-map", "oracle"):
-                        pose_config = config.with_overrides(navigation={"navigator": "pose-map"})
-                        navigator = open_navigator(pose_config, model_folder, "value-iteration", rng, **pose_options)
-                        if planner == "oracle":
-                            return OracleNavigator(navigator, session.arena.body, w2m)
-                        return navigator
-                    cluster_config = config.with_overrides(navigation={"navigator": "clusters"})
-                    return open_navigator(cluster_config, model_folder, planner, rng)
-
-                tracked = inverse(w2m) if (w2m is not None and nav_method == "pose-map") else None
-                run_began = time.perf_counter()
-                results.append(navigate_once(session, factory, scenario, start, goal, nav_method, run,
-                                             goal_tolerance, tracked, run_seed=run_seed))
-                wall_s[nav_method] = wall_s.get(nav_method, 0.0) + time.perf_counter() - run_began
-                advance(1, f"{scenario} {start} {nav_method} run {run + 1}")
+            results, wall_s = run_plan(setting, plan, workers, session, advance)
     timings["navigate_s"] = time.perf_counter() - began
 
     table = results_table(results)

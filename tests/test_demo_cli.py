@@ -17,7 +17,7 @@ def test_benchmark_navigation_end_to_end(tmp_path):
     out = tmp_path / "out"
     result = CliRunner().invoke(benchmark, [
         "navigation", "--config", str(config), "--steps", "60", "--runs", "1", "--out", str(out),
-        "--method", "kmeans", "--json", str(tmp_path / "summary.json"),
+        "--method", "kmeans", "--json", str(tmp_path / "summary.json"), "--workers", "1",
     ], catch_exceptions=False)
     assert result.exit_code == 0, result.output
     assert "Value Iteration with NG" in result.output and "Random Search" in result.output
@@ -33,12 +33,13 @@ def test_benchmark_navigation_end_to_end(tmp_path):
     assert "Scoreboard" in result.output and "median shortest path" in result.output
     assert [row["method"] for row in summary["scoreboard"]] == ["pose-map", "value-iteration", "random", "oracle"]
     assert all(n is not None and n > 0 for n in summary["shortest_actions"].values())
-    assert "training (random wander)" not in result.output  # no progress bars off a terminal
+    assert "training (frontier)" not in result.output  # no progress bars off a terminal
 
     # the processed model again, without training or processing
     again = CliRunner().invoke(benchmark, [
         "navigation", "--config", str(config), "--runs", "1", "--out", str(tmp_path / "again"),
         "--model", str(out / "model"), "--planner", "random", "--planner", "oracle", "--planner", "pose-map",
+        "--workers", "2",
     ], catch_exceptions=False)
     assert again.exit_code == 0, again.output
     assert "trained:" not in again.output and "processed:" not in again.output
@@ -46,7 +47,8 @@ def test_benchmark_navigation_end_to_end(tmp_path):
     assert rerun["model"] == str(out / "model") and len(rerun["runs"]) == 12
 
     # every (start, run) has its own seeded world: a method's runs do not depend on
-    # which methods ran before it (here in another order, without value iteration)
+    # which methods ran before it (here in another order, without value iteration,
+    # spread over two worker processes)
     def runs_of(results, method):
         return [(r["start"], r["actions"], r["reason"], r["final_error_mm"], round(r["time_s"], 3))
                 for r in results if r["method"] == method]

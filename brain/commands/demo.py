@@ -14,6 +14,8 @@ import click
 from brain.config import load_config
 from brain.worlds import with_world
 
+MAX_WORKERS = 4  # navigation processes by default: each holds a simulator and a model (a few hundred MB)
+
 
 class _Quiet:
     """A progress bar that shows nothing (not a terminal, or CI)."""
@@ -53,10 +55,13 @@ _COMMON = [
     click.option("--out", type=click.Path(file_okay=False), default="robot-brain-data/demo", show_default=True,
                  help="Folder for the dataset, model, trails and results."),
     click.option("--steps", type=click.IntRange(min=50), default=2500, show_default=True,
-                 help="Training actions (random wander)."),
+                 help="Training actions (the config's training.explore)."),
     click.option("--runs", type=click.IntRange(min=1), default=5, show_default=True,
                  help="Runs per scenario start and method (the thesis: 5)."),
     click.option("--seed", type=int, default=1, show_default=True),
+    click.option("--workers", type=click.IntRange(min=1), default=None,
+                 help="Processes for the navigation runs, each its own simulator (default: the CPU count, at most "
+                      f"{MAX_WORKERS}); the table is the same for any number."),
 ]
 
 
@@ -68,7 +73,7 @@ def common(f):
 
 @click.command()
 @common
-def demo(config_path, out, steps, runs, seed):
+def demo(config_path, out, steps, runs, seed, workers):
     """Train, process and navigate the thesis's three scenarios on the simulator."""
     config = load_config(config_path)
     config = with_world(config.with_overrides(sim={"seed": seed}, training={"seed": seed},
@@ -77,7 +82,7 @@ def demo(config_path, out, steps, runs, seed):
 
     run_experiment(config, Path(out), steps, runs, ["pose-map", "value-iteration", "random", "oracle"], None,
                    config.processing.clusters, config.processing.method, config.processing.pca, seed,
-                   console=_console())
+                   console=_console(), workers=_workers(workers))
 
 
 @click.group()
@@ -112,7 +117,7 @@ def benchmark():
               help="Also write the summary here (results.json is always written in --out).")
 @click.option("--pose-option", "pose_option_values", multiple=True, metavar="NAME=NUMBER",
               help="A PoseNavigator setting for the pose-map and oracle rows, e.g. arrive_mm=300.")
-def navigation(config_path, out, steps, runs, seed, method, clusters, pca, epsilon, planners, world, test_world,
+def navigation(config_path, out, steps, runs, seed, workers, method, clusters, pca, epsilon, planners, world, test_world,
                dataset, model_folder, action_selection, repeat_unchanged, goal_tolerance, json_path,
                pose_option_values):
     """The navigation experiment with every knob exposed; results also as JSON."""
@@ -130,9 +135,13 @@ def navigation(config_path, out, steps, runs, seed, method, clusters, pca, epsil
                                    processing={"method": method, "clusters": clusters, "pca": pca})
     summary = run_experiment(config, Path(out), steps, runs, list(planners), test_world, clusters, method, pca, seed,
                              Path(dataset) if dataset else None, goal_tolerance, _pose_options(pose_option_values),
-                             Path(model_folder) if model_folder else None, _console())
+                             Path(model_folder) if model_folder else None, _console(), _workers(workers))
     if json_path:
         Path(json_path).write_text(json.dumps(summary, indent=2))
+
+
+def _workers(workers: int | None) -> int:
+    return workers if workers is not None else max(1, min(MAX_WORKERS, os.cpu_count() or 1))
 
 
 def _pose_options(values) -> dict:
