@@ -3,7 +3,29 @@ robot sends lays them out (SIPs, the SYNC2 reply, CONFIG)."""
 
 from __future__ import annotations
 
+import struct
+from itertools import accumulate
+
 from body.errors import PacketError
+
+
+class Layout:
+    """Consecutive fixed-size fields, e.g. ``Layout(("x", "H"), ("th", "h"))``, read in
+    one call of a precompiled ``struct.Struct`` instead of one call per field (a SIP
+    arrives ten times a second), yet still named field by field for the error when a
+    payload ends inside them."""
+
+    def __init__(self, *fields: tuple[str, str]) -> None:
+        self.names = tuple(name for name, _ in fields)
+        self._struct = struct.Struct("<" + "".join(code for _, code in fields))
+        self.size = self._struct.size
+        self._ends = tuple(accumulate(struct.calcsize("<" + code) for _, code in fields))
+        self.pack = self._struct.pack
+        self.unpack_from = self._struct.unpack_from
+
+    def field_at(self, offset: int) -> str:
+        """The name of the field that byte ``offset`` belongs to."""
+        return next(name for name, end in zip(self.names, self._ends) if offset < end)
 
 
 class PayloadReader:
@@ -18,12 +40,15 @@ class PayloadReader:
     def remaining(self) -> int:
         return len(self._data) - self._pos
 
+    def _ends_inside(self, field: str) -> PacketError:
+        return PacketError(
+            f"{self._what} of {len(self._data)} bytes ends inside field {field!r} "
+            f"[{self._data[:12].hex(' ')}{' ..' if len(self._data) > 12 else ''}]"
+        )
+
     def _take(self, n: int, field: str) -> bytes:
         if self.remaining < n:
-            raise PacketError(
-                f"{self._what} of {len(self._data)} bytes ends inside field {field!r} "
-                f"[{self._data[:12].hex(' ')}{' ..' if len(self._data) > 12 else ''}]"
-            )
+            raise self._ends_inside(field)
         chunk = self._data[self._pos : self._pos + n]
         self._pos += n
         return chunk
@@ -36,6 +61,14 @@ class PayloadReader:
 
     def i16(self, field: str) -> int:
         return int.from_bytes(self._take(2, field), "little", signed=True)
+
+    def fields(self, layout: Layout) -> tuple:
+        """The values of ``layout``'s fields, in order."""
+        pos = self._pos
+        if len(self._data) - pos < layout.size:
+            raise self._ends_inside(layout.field_at(len(self._data) - pos))
+        self._pos = pos + layout.size
+        return layout.unpack_from(self._data, pos)
 
     def cstring(self, field: str) -> str:
         end = self._data.find(b"\x00", self._pos)

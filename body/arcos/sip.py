@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from body.arcos.angles import normalize_deg
-from body.arcos.fields import PayloadReader, fit_field
+from body.arcos.fields import Layout, PayloadReader, fit_field
 from body.arcos.packet import encode_packet
 from body.arcos.params import RobotParams
 from body.errors import PacketError
@@ -116,6 +116,22 @@ class SipPacket:
         return (self.left_vel_mm_s + self.right_vel_mm_s) / 2.0
 
 
+_HEAD = Layout(("type", "B"), ("x", "H"), ("y", "H"), ("th", "h"), ("l_vel", "h"), ("r_vel", "h"), ("battery", "B"),
+               ("stall_bumpers", "H"), ("control", "h"), ("flags", "H"), ("compass", "B"), ("sonar_count", "B"))
+_SONAR_READING = Layout(("sonar_number", "B"), ("sonar_range", "H"))
+# The tail after the sonar readings, in the groups newer firmware adds one after the
+# other, named as SipPacket's fields (battery and rotational velocity still x10).
+_TAIL_GROUPS = (
+    (("grip_state", "B"), ("analog_port", "B"), ("analog", "B"), ("digital_in", "B"), ("digital_out", "B")),
+    (("battery_exact_v", "H"),),
+    (("charge_state", "B"),),
+    (("rot_vel_deg_s", "h"),),
+    (("fault_flags", "H"),),
+)
+_TAIL = tuple(Layout(*group) for group in _TAIL_GROUPS)
+_FULL_TAIL = Layout(*(field for group in _TAIL_GROUPS for field in group))
+
+
 def decode_sip(payload: bytes, params: RobotParams) -> SipPacket:
     """Decode a motor SIP payload (type byte first); PacketError if it is not one."""
     payload = bytes(payload)
@@ -123,56 +139,38 @@ def decode_sip(payload: bytes, params: RobotParams) -> SipPacket:
         first = f"0x{payload[0]:02X}" if payload else "nothing"
         raise PacketError(f"ARCOS SIP: type byte {first} is not 0x32 or 0x33")
     read = PayloadReader(payload, f"ARCOS SIP type 0x{payload[0]:02X}")
-    read.u8("type")
-    x_units = read.u16("x") & 0x7FFF
-    y_units = read.u16("y") & 0x7FFF
-    th_units = read.i16("th")
-    left = read.i16("l_vel") * params.vel_conv_factor
-    right = read.i16("r_vel") * params.vel_conv_factor
-    battery_v = read.u8("battery") / 10.0
-    stall_bumpers = read.u16("stall_bumpers")
-    control_units = read.i16("control")
-    flags = read.u16("flags")
-    compass_deg = 2.0 * read.u8("compass")
-    sonar_count = read.u8("sonar_count")
+    (sip_type, x_units, y_units, th_units, left_units, right_units, battery, stall_bumpers, control_units, flags,
+     compass, sonar_count) = read.fields(_HEAD)
+    range_conv = params.range_conv_factor
     sonar = []
     for _ in range(sonar_count):
-        number = read.u8("sonar_number")
-        sonar.append((number, read.u16("sonar_range") * params.range_conv_factor))
+        number, range_units = read.fields(_SONAR_READING)
+        sonar.append((number, range_units * range_conv))
 
     def degrees(units: int) -> float:
         return normalize_deg(math.degrees(units * params.angle_conv_factor))
 
     tail: dict[str, object] = {}
-    if read.remaining >= 5:
-        tail.update(
-            grip_state=read.u8("grip_state"),
-            analog_port=read.u8("anport"),
-            analog=read.u8("analog"),
-            digital_in=read.u8("digin"),
-            digital_out=read.u8("digout"),
-        )
-        if read.remaining >= 2:
-            tail["battery_exact_v"] = read.u16("battery_x10") / 10.0
-            if read.remaining >= 1:
-                tail["charge_state"] = read.u8("charge_state")
-                if read.remaining >= 2:
-                    tail["rot_vel_deg_s"] = read.i16("rot_vel") / 10.0
-                    if read.remaining >= 2:
-                        tail["fault_flags"] = read.u16("fault_flags")
+    for group in _TAIL:
+        if read.remaining < group.size:
+            break
+        tail.update(zip(group.names, read.fields(group)))
+    for tenths in ("battery_exact_v", "rot_vel_deg_s"):
+        if tenths in tail:
+            tail[tenths] /= 10.0  # type: ignore[operator]
     tail["extra"] = read.rest()
     return SipPacket(
-        sip_type=payload[0],
-        x_units=x_units,
-        y_units=y_units,
+        sip_type=sip_type,
+        x_units=x_units & 0x7FFF,
+        y_units=y_units & 0x7FFF,
         theta_deg=degrees(th_units),
-        left_vel_mm_s=left,
-        right_vel_mm_s=right,
-        battery_v=battery_v,
+        left_vel_mm_s=left_units * params.vel_conv_factor,
+        right_vel_mm_s=right_units * params.vel_conv_factor,
+        battery_v=battery / 10.0,
         stall_bumpers=stall_bumpers,
         control_heading_deg=degrees(control_units),
         flags=flags,
-        compass_deg=compass_deg,
+        compass_deg=2.0 * compass,
         sonar=tuple(sonar),
         **tail,  # type: ignore[arg-type]
     )
@@ -227,30 +225,36 @@ def encode_sip(
         | ((rear_bumpers & 0x7F) << 9)
     )
     heading_setpoint = theta_deg if control_heading_deg is None else control_heading_deg
-    out = bytearray((SIP_MOVING if moving else SIP_STOPPED,))
-    out += (round(x_mm / params.dist_conv_factor) % POSITION_MODULUS).to_bytes(2, "little")
-    out += (round(y_mm / params.dist_conv_factor) % POSITION_MODULUS).to_bytes(2, "little")
-    out += angle_units(theta_deg).to_bytes(2, "little", signed=True)
-    for side, vel_mm_s in (("left velocity", left_vel_mm_s), ("right velocity", right_vel_mm_s)):
-        out += fit_field(vel_mm_s / params.vel_conv_factor, -32768, 32767, side).to_bytes(2, "little", signed=True)
-    out.append(fit_field(battery_v * 10.0, 0, 255, "battery x10"))
-    out += stall_bumpers.to_bytes(2, "little")
-    out += angle_units(heading_setpoint).to_bytes(2, "little", signed=True)
-    out += flags.to_bytes(2, "little")
-    out.append(round((compass_deg % 360.0) / 2.0) % 180)
-    out.append(len(sonar))
-    for number, range_mm in sonar:
-        out.append(fit_field(number, 0, 255, "sonar number"))
-        out += min(0xFFFF, fit_field(range_mm / params.range_conv_factor, 0, 10**9, "sonar range")).to_bytes(2, "little")
+    out = _HEAD.pack(
+        SIP_MOVING if moving else SIP_STOPPED,
+        round(x_mm / params.dist_conv_factor) % POSITION_MODULUS,
+        round(y_mm / params.dist_conv_factor) % POSITION_MODULUS,
+        angle_units(theta_deg),
+        fit_field(left_vel_mm_s / params.vel_conv_factor, -32768, 32767, "left velocity"),
+        fit_field(right_vel_mm_s / params.vel_conv_factor, -32768, 32767, "right velocity"),
+        fit_field(battery_v * 10.0, 0, 255, "battery x10"),
+        stall_bumpers,
+        angle_units(heading_setpoint),
+        flags,
+        round((compass_deg % 360.0) / 2.0) % 180,
+        len(sonar),
+    )
+    out += b"".join(
+        _SONAR_READING.pack(fit_field(number, 0, 255, "sonar number"),
+                            min(0xFFFF, fit_field(range_mm / params.range_conv_factor, 0, 10**9, "sonar range")))
+        for number, range_mm in sonar
+    )
     if with_tail:
         if rot_vel_deg_s is None:
             rot_vel_deg_s = math.degrees((right_vel_mm_s - left_vel_mm_s) / 2.0 * params.diff_conv_factor)
-        out += bytes(5)  # grip state, analog port, analog, digital in, digital out
-        out += fit_field(battery_v * 10.0, 0, 0xFFFF, "battery x10").to_bytes(2, "little")
-        out.append(0)  # charge state: not charging
-        out += fit_field(rot_vel_deg_s * 10.0, -32768, 32767, "rotational velocity x10").to_bytes(2, "little", signed=True)
-        out += bytes(2)  # fault flags: none
-    return encode_packet(bytes(out))
+        out += _FULL_TAIL.pack(
+            0, 0, 0, 0, 0,  # grip state, analog port, analog, digital in, digital out
+            fit_field(battery_v * 10.0, 0, 0xFFFF, "battery x10"),
+            0,  # charge state: not charging
+            fit_field(rot_vel_deg_s * 10.0, -32768, 32767, "rotational velocity x10"),
+            0,  # fault flags: none
+        )
+    return encode_packet(out)
 
 
 class OdometryTracker:
