@@ -88,7 +88,7 @@ class SimBody:
         self._obstacle_polygons = [np.asarray(o.polygon, dtype=float) for o in world.obstacles if o.height_mm > 0]
         self._obstacle_edges = [(p, np.roll(p, -1, axis=0)) for p in self._obstacle_polygons]  # (corners, next corners)
         # Broad phase: only geometry within reach of the body gets the exact tests.
-        self._free_circle: tuple[np.ndarray, float] | None = None
+        self._free_circle: tuple[tuple[float, float], float] | None = None  # (centre, radius) [mm]
         self._near_static: tuple[np.ndarray, PreparedSegments, np.ndarray] | None = None  # (centre, walls, obstacle indices)
         self._obstacle_centres = np.array([p.mean(axis=0) for p in self._obstacle_polygons]).reshape(-1, 2)
         self._obstacle_radii = np.array([np.linalg.norm(p - p.mean(axis=0), axis=1).max()
@@ -153,7 +153,7 @@ class SimBody:
         with this motion's slip; False and no change if the footprint would collide.
 
         Called every 10 ms of simulated driving, so it is written for speed: one
-        lock section to read, one to write, the time read only when it is used."""
+        lock section, the time read only when it is used."""
         moving = bool(wheel_distance_mm or wheel_rotation_rad)
         with self._lock:
             self._begin_motion(wheel_distance_mm, wheel_rotation_rad)
@@ -164,14 +164,12 @@ class SimBody:
             mid = math.radians(theta_deg) + rotation / 2.0
             candidate = (float(x + distance * math.cos(mid)), float(y + distance * math.sin(mid)),
                          (float(theta_deg + math.degrees(rotation)) + 180.0) % 360.0 - 180.0)
-        if moving and self._collides_moving(before, candidate):
-            return False
-        truth = self.truth_log
-        t_s = self.time_s if moving and truth is not None else 0.0
-        with self._lock:
+            if moving and self._collides_moving(before, candidate):
+                return False
             self._pose = candidate
+            truth = self.truth_log
             if moving and truth is not None:
-                truth.append((t_s, *candidate))
+                truth.append((self.time_s, *candidate))
         return True
 
     def sonar_ranges_mm(self, sonar_poses: Sequence[tuple[float, float, float]]) -> list[float]:
@@ -255,7 +253,7 @@ class SimBody:
             if clearance > 0:
                 # Nothing static within ``clearance`` of this body: the physics steps
                 # that follow skip the exact tests until the body leaves the circle.
-                self._free_circle = (centre, clearance)
+                self._free_circle = ((float(centre[0]), float(centre[1])), float(clearance))
                 return False
             # What lies within reach of any centre up to NEAR_SLACK_MM from here: the
             # next steps test only that (nothing farther can touch the body).
@@ -319,10 +317,15 @@ class SimBody:
             return
         self._motion_kind = kind
         self._motion_left = (n.correlation_mm if kind[0] == "drive" else math.radians(n.correlation_deg)) - amount
-        self._distance_factor = 1.0 + (self._motion_rng.normal(0.0, n.distance_slip_sigma) if n.distance_slip_sigma else 0.0)
-        drift = self._motion_rng.normal(0.0, n.heading_slip_deg_per_m) if n.heading_slip_deg_per_m else 0.0
+        self._distance_factor = 1.0 + self._slip(n.distance_slip_sigma)
+        drift = self._slip(n.heading_slip_deg_per_m)
         self._heading_drift_rad_per_mm = math.radians(drift) / 1000.0 if kind[0] == "drive" else 0.0
-        self._rotation_factor = 1.0 + (self._motion_rng.normal(0.0, n.rotation_slip_sigma) if n.rotation_slip_sigma else 0.0)
+        self._rotation_factor = 1.0 + self._slip(n.rotation_slip_sigma)
+
+    def _slip(self, sigma: float) -> float:
+        """One draw of N(0, sigma), none for sigma 0. A plain float, not a numpy
+        scalar: the same IEEE arithmetic, cheaper in every physics step of the motion."""
+        return float(self._motion_rng.normal(0.0, sigma)) if sigma else 0.0
 
     def _start_pose(self, start: str | Sequence[float] | None) -> tuple[float, float, float]:
         if start is None:

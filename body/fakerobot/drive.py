@@ -43,6 +43,13 @@ def _ramp_rate(current: float, desired: float, accel: float, decel: float) -> fl
     return accel if speeding_up else decel
 
 
+def _ramp(current: float, desired: float, accel: float, decel: float, dt_s: float) -> float:
+    """The speed one sub-step of ``dt_s`` after ``current`` on the way to ``desired``."""
+    if current == desired:
+        return desired  # what _approach returns: cruising needs no ramp
+    return _approach(current, desired, _ramp_rate(current, desired, accel, decel) * dt_s)
+
+
 class FirmwareDrive:
     """The firmware's translation and rotation servos: setpoints in, one sub-step of
     wheel motion out. Translation follows either a velocity (VEL) or a distance
@@ -107,40 +114,37 @@ class FirmwareDrive:
         (motors disabled, watchdog tripped) brakes towards standstill and keeps the
         setpoints, so motion resumes when the reason goes away."""
         lim = self.limits
-        if self._trans_remaining_mm is not None:
-            rem = self._trans_remaining_mm
+        remaining = self._trans_remaining_mm
+        if not may_move:
+            desired = 0.0
+        elif remaining is not None:
             desired = math.copysign(
-                min(lim.trans_vel_max_mm_s, math.sqrt(2.0 * lim.trans_decel_mm_s2 * abs(rem))), rem
+                min(lim.trans_vel_max_mm_s, math.sqrt(2.0 * lim.trans_decel_mm_s2 * abs(remaining))), remaining
             )
         else:
             desired = max(-lim.trans_vel_max_mm_s, min(lim.trans_vel_max_mm_s, self._trans_goal_vel_mm_s))
-        if not may_move:
-            desired = 0.0
-        rate = _ramp_rate(self.trans_vel_mm_s, desired, lim.trans_accel_mm_s2, lim.trans_decel_mm_s2)
-        self.trans_vel_mm_s = _approach(self.trans_vel_mm_s, desired, rate * dt_s)
+        self.trans_vel_mm_s = _ramp(self.trans_vel_mm_s, desired, lim.trans_accel_mm_s2, lim.trans_decel_mm_s2, dt_s)
         distance = self.trans_vel_mm_s * dt_s
-        if self._trans_remaining_mm is not None:
-            rem = self._trans_remaining_mm
-            if distance * rem > 0 and abs(distance) >= abs(rem):
-                distance = rem
-            self._trans_remaining_mm = rem - distance
+        if remaining is not None:
+            if distance * remaining > 0 and abs(distance) >= abs(remaining):
+                distance = remaining
+            self._trans_remaining_mm = remaining - distance
             if abs(self._trans_remaining_mm) < _ARRIVED_MM:
                 self._trans_remaining_mm = None
                 self._trans_goal_vel_mm_s = 0.0
                 self.trans_vel_mm_s = 0.0
 
-        if self._heading_goal_deg is not None:
-            error = normalize_deg(self._heading_goal_deg - heading_deg)
+        heading_goal = self._heading_goal_deg
+        error = None if heading_goal is None else normalize_deg(heading_goal - heading_deg)
+        if not may_move:
+            desired_rot = 0.0
+        elif error is not None:
             desired_rot = math.copysign(
                 min(lim.rot_vel_max_deg_s, math.sqrt(2.0 * lim.rot_decel_deg_s2 * abs(error))), error
             )
         else:
-            error = None
             desired_rot = max(-lim.rot_vel_max_deg_s, min(lim.rot_vel_max_deg_s, self._rot_goal_vel_deg_s))
-        if not may_move:
-            desired_rot = 0.0
-        rate = _ramp_rate(self.rot_vel_deg_s, desired_rot, lim.rot_accel_deg_s2, lim.rot_decel_deg_s2)
-        self.rot_vel_deg_s = _approach(self.rot_vel_deg_s, desired_rot, rate * dt_s)
+        self.rot_vel_deg_s = _ramp(self.rot_vel_deg_s, desired_rot, lim.rot_accel_deg_s2, lim.rot_decel_deg_s2, dt_s)
         rotation = self.rot_vel_deg_s * dt_s
         if error is not None:
             if rotation * error > 0 and abs(rotation) >= abs(error):

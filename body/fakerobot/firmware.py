@@ -255,22 +255,27 @@ class FakePioneer:
             self._physics_step(PHYSICS_STEP_S)
 
     def _physics_step(self, dt_s: float) -> None:
-        if self.is_open and self._physics_s - self._last_packet_s >= self.watchdog_s:
+        """One sub-step of the servos, the world and the odometry: the simulator's
+        innermost loop (every 10 ms of driving), so each state is read once."""
+        now_s = self._physics_s
+        is_open = self.firmware_state == FirmwareState.OPEN
+        if is_open and now_s - self._last_packet_s >= self.watchdog_s:
             self.watchdog_tripped = True  # the firmware's watchdog runs in its servo loop
-        may_move = self.motors_enabled and not self.watchdog_tripped and self.is_open
-        if may_move and self.drive.moving:
-            self.last_driven_s = self._physics_s
-        distance_mm, rotation_deg = self.drive.step(dt_s, self._pose[2], may_move)
+        may_move = self.motors_enabled and not self.watchdog_tripped and is_open
+        drive, pose = self.drive, self._pose
+        if may_move and drive.moving:
+            self.last_driven_s = now_s
+        distance_mm, rotation_deg = drive.step(dt_s, pose[2], may_move)
         if distance_mm == 0.0 and rotation_deg == 0.0:
             return
         if not self.world.advance(distance_mm, math.radians(rotation_deg)):
-            self.drive.halt()
+            drive.halt()
             self._stalled = True
             return
-        mid = math.radians(self._pose[2] + rotation_deg / 2.0)
-        self._pose[0] += distance_mm * math.cos(mid)
-        self._pose[1] += distance_mm * math.sin(mid)
-        self._pose[2] = normalize_deg(self._pose[2] + rotation_deg)
+        mid = math.radians(pose[2] + rotation_deg / 2.0)
+        pose[0] += distance_mm * math.cos(mid)
+        pose[1] += distance_mm * math.sin(mid)
+        pose[2] = normalize_deg(pose[2] + rotation_deg)
 
     # -- commands
     def _handle(self, payload: bytes, now: float) -> None:
