@@ -39,6 +39,12 @@ class Footprint:
         """Radius of the circle about the centre of rotation that holds the body."""
         return math.hypot(max(self.front_mm, self.rear_mm), self.width_mm / 2.0)
 
+    @property
+    def half_diagonal_mm(self) -> float:
+        """Radius of the circle about the body's own centre (the mean of its corners)
+        that holds it: smaller than ``reach_mm`` when front and rear differ."""
+        return math.hypot((self.front_mm + self.rear_mm) / 2.0, self.width_mm / 2.0)
+
 
 PIONEER_2DX = Footprint()
 

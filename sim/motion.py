@@ -244,7 +244,7 @@ class SimBody:
         known_free = self._free_circle
         if known_free is not None and math.dist(centre, known_free[0]) < known_free[1]:
             return False
-        reach = self.footprint.reach_mm * 1.01
+        reach = self.footprint.half_diagonal_mm * 1.01  # the gaps are measured from the body's centre
         near = self._near_static
         if near is None or math.dist(centre, near[0]) > NEAR_SLACK_MM:
             wall_gaps = segment_distances(centre, self._static_blocking)
