@@ -48,11 +48,13 @@ CommandArgument = int | bytes | None
 
 
 def checksum(payload: bytes) -> int:
-    """The ARCOS 16-bit checksum of ``payload`` (ARIA ``ArRobotPacket::calcCheckSum``)."""
-    total = 0
+    """The ARCOS 16-bit checksum of ``payload`` (ARIA ``ArRobotPacket::calcCheckSum``).
+
+    ARIA adds the pairs one by one, modulo 2**16; that is the sum of all high bytes
+    times 256 plus the sum of all low bytes, modulo 2**16, summed here without a
+    Python loop (every packet, both ways, is checked)."""
     pairs_end = len(payload) - len(payload) % 2
-    for i in range(0, pairs_end, 2):
-        total = (total + ((payload[i] << 8) | payload[i + 1])) & 0xFFFF
+    total = ((sum(payload[0:pairs_end:2]) << 8) + sum(payload[1:pairs_end:2])) & 0xFFFF
     if len(payload) % 2:
         total ^= payload[-1]
     return total
