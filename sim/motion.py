@@ -97,7 +97,7 @@ class SimBody:
         self._people_echo = any(p.height_mm >= sonar.height_mm for p in world.people)
         self._ray_offsets = sonar.ray_offsets_rad()
         self._echo_cache: dict[tuple, tuple] = {}  # sonar poses -> (true pose, noise-free ranges)
-        self._beams: dict[tuple, tuple] = {}  # sonar poses -> (x_mm, y_mm, heading_deg) columns
+        self._beams: dict[tuple, tuple] = {}  # sonar poses -> (x_mm, y_mm, heading_deg, ray offset) per ray
         self._centre_ahead_mm = (footprint.front_mm - footprint.rear_mm) / 2.0
         self.truth_log: list[tuple[float, float, float, float]] | None = [] if record_truth else None
         if self.collides(self._pose):
@@ -201,22 +201,21 @@ class SimBody:
         ``__init__`` (and the people where they walk now)."""
         beams = self._beams.get(key)
         if beams is None:
-            sonars = np.asarray(key, dtype=float).reshape(-1, 3)
-            beams = self._beams[key] = (sonars[:, 0], sonars[:, 1], sonars[:, 2])
-        bx, by, bheading = beams
+            rays = np.repeat(np.asarray(key, dtype=float).reshape(-1, 3), len(self._ray_offsets), axis=0)
+            beams = self._beams[key] = (rays[:, 0:1].copy(), rays[:, 1:2].copy(), rays[:, 2].copy(),
+                                        np.tile(self._ray_offsets, len(key)))
+        bx, by, bheading, offsets = beams  # one row per ray: its sonar's pose, its offset in the beam
         x, y, theta_deg = pose
         c, s = np.cos(np.radians(theta_deg)), np.sin(np.radians(theta_deg))
-        offsets = self._ray_offsets
-        per_beam = len(offsets)
-        ox = np.repeat(x + c * bx - s * by, per_beam)[:, None]
-        oy = np.repeat(y + s * bx + c * by, per_beam)[:, None]
-        angles = (np.radians(theta_deg + bheading)[:, None] + offsets[None, :]).reshape(-1)
+        ox = x + c * bx - s * by
+        oy = y + s * bx + c * by
+        angles = np.radians(theta_deg + bheading) + offsets
         walls = self._static_echo_rays
         if self._people_echo:
             walls = PreparedSegments(np.vstack([self._static_echoing,
                                                 self._people_segments(self.people_time_s, self.sonar.height_mm)]))
         hits = walls.ray_distances(ox, oy, np.cos(angles)[:, None], np.sin(angles)[:, None], self.sonar.max_range_mm)
-        return hits.reshape(len(bx), per_beam).min(axis=1)
+        return hits.reshape(len(key), -1).min(axis=1)
 
     def sonar_rays(self, sonar_poses: Sequence[tuple[float, float, float]]) -> list[tuple[tuple[float, float], tuple[float, float]]]:
         """Noise-free (from, to) world points [mm] of each sonar's central ray up to
