@@ -151,7 +151,7 @@ def decode_sip(payload: bytes, params: RobotParams) -> SipPacket:
         return normalize_deg(math.degrees(units * params.angle_conv_factor))
 
     tail: dict[str, object] = {}
-    for group in _TAIL:
+    for group in (_FULL_TAIL,) if read.remaining >= _FULL_TAIL.size else _TAIL:
         if read.remaining < group.size:
             break
         tail.update(zip(group.names, read.fields(group)))
