@@ -64,30 +64,31 @@ def echo_points(ranges_mm: Mapping[int, float], shape: BodyShape) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, 2)
 
 
-def _inside_body(points: np.ndarray, shape: BodyShape) -> bool:
+def _inside_body(x: np.ndarray, y: np.ndarray, shape: BodyShape) -> bool:
+    """Whether any echo at robot-frame (``x``, ``y``) [mm] lies on the body or its margin."""
     m = shape.margin_mm
-    return bool(np.any((points[:, 0] <= shape.front_mm + m) & (points[:, 0] >= -shape.rear_mm - m)
-                       & (np.abs(points[:, 1]) <= shape.width_mm / 2.0 + m)))
+    return bool(np.any((x <= shape.front_mm + m) & (x >= -shape.rear_mm - m) & (np.abs(y) <= shape.width_mm / 2.0 + m)))
 
 
 def sweep_is_clear(points: np.ndarray, shape: BodyShape, distance_mm: float = 0.0, rotation_deg: float = 0.0) -> bool:
     """Whether the body, driven ``distance_mm`` (+ forward) or turned
-    ``rotation_deg`` (+ counter-clockwise) from here, keeps clear of every echo."""
+    ``rotation_deg`` (+ counter-clockwise) from here, keeps clear of every echo.
+    Every tested position of the sweep is one row of the arrays, tested at once."""
     if len(points) == 0:
         return True
+    x, y = points[:, 0], points[:, 1]
     if rotation_deg:
         n = max(1, math.ceil(abs(rotation_deg) / _SWEEP_DEG))
-        for k in range(1, n + 1):
-            a = -math.radians(rotation_deg * k / n)  # the echoes as the turned body sees them
-            c, s = math.cos(a), math.sin(a)
-            seen = np.column_stack([c * points[:, 0] - s * points[:, 1], s * points[:, 0] + c * points[:, 1]])
-            if _inside_body(seen, shape):
-                return False
+        turns = [-math.radians(rotation_deg * k / n) for k in range(1, n + 1)]  # the echoes as the turned body sees them
+        c = np.array([math.cos(a) for a in turns])[:, None]
+        s = np.array([math.sin(a) for a in turns])[:, None]
+        if _inside_body(c * x - s * y, s * x + c * y, shape):
+            return False
     if distance_mm:
         n = max(1, math.ceil(abs(distance_mm) / _SWEEP_MM))
-        for k in range(1, n + 1):
-            if _inside_body(points - np.array([distance_mm * k / n, 0.0]), shape):
-                return False
+        shifts = np.array([distance_mm * k / n for k in range(1, n + 1)])[:, None]
+        if _inside_body(x - shifts, y, shape):
+            return False
     return True
 
 
