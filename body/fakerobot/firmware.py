@@ -255,8 +255,7 @@ class FakePioneer:
             self._physics_step(PHYSICS_STEP_S)
 
     def _physics_step(self, dt_s: float) -> None:
-        """One sub-step of the servos, the world and the odometry: the simulator's
-        innermost loop (every 10 ms of driving), so each state is read once."""
+        """Servos, world and odometry, every 10 ms of driving: each state is read once."""
         now_s = self._physics_s
         is_open = self.firmware_state == FirmwareState.OPEN
         if is_open and now_s - self._last_packet_s >= self.watchdog_s:
