@@ -43,10 +43,11 @@ class WallCompass:
                  gain: float = 0.3, max_range_mm: float = 2500.0, flat_mm: float = 20.0, beam_half_deg: float = 10.0) -> None:
         """``sonar_poses``: (x_mm, y_mm, heading_deg) per sonar number, robot frame;
         ``axis_deg``: the lattice's turn (walls run along multiples of it from the
-        start heading); ``flat_mm``: how far apart the wall's offsets by each sonar
-        may lie; ``beam_half_deg``: half the sonar
-        cone (a sonar reports the nearest echo in its cone: on a flat wall, along
-        the cone's edge nearest to the wall's perpendicular)."""
+        start heading); ``gate_deg``: how far off a lattice axis a wall may run
+        and still correct the heading; ``flat_mm``: how far apart the wall's
+        offsets by each sonar may lie; ``beam_half_deg``: half the sonar cone (a
+        sonar reports the nearest echo in its cone: on a flat wall, along the
+        cone's edge nearest to the wall's perpendicular)."""
         self.sonar_poses = [tuple(float(v) for v in p) for p in sonar_poses]
         self.axis_deg = float(axis_deg)
         self.gate_deg = float(gate_deg)
