@@ -4,16 +4,20 @@ Every (start, run) has its own seeded world (``navigate_once`` with ``run_seed``
 the motion, sonar and camera noise, the people's walks, odometry and the
 navigator's draws start anew), so a run's result does not depend on which runs
 went before it in the same simulator. The runs can therefore go to several
-processes, each with a simulator of its own, in any order, and the table is the
-same as one process prints (``tests/test_demo_cli.py`` checks it). The GIL keeps
-one process's simulator to one core; two processes use two.
+processes, each with a simulator of its own, and the results are those one
+process gives, up to the float rounding of the simulated clock's time, which
+grows as a process runs on (measured: the scoreboard's counts the same but for
+one, a few long runs a few mm or ms apart). Each process takes a fixed share of
+the plan, so a given number of workers gives the same table on any machine and
+under any load. The GIL keeps one process's simulator to one core; two processes
+use two.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import pickle
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
@@ -71,28 +75,30 @@ def _navigate(session: RobotSession, setting: RunSetting, planned: PlannedRun) -
     return result, time.perf_counter() - began
 
 
-_worker: tuple[RobotSession, RunSetting] | None = None  # a worker process's simulator and setting
-
-
-def _start_worker(setting: RunSetting) -> None:
-    global _worker
-    session = RobotSession(setting.navigation_config)
-    session.__enter__()  # lives as long as the worker process
-    _worker = (session, setting)
-
-
-def _navigate_in_worker(index: int, planned: PlannedRun) -> tuple[int, RunResult, float]:
-    session, setting = _worker
-    result, wall_s = _navigate(session, setting, planned)
-    return index, result, wall_s
+def _navigate_share(setting: RunSetting, share: list[tuple[int, PlannedRun]], results) -> None:
+    """A worker process: its share of the runs, in order, in a simulator of its own;
+    each result onto the ``results`` queue as (index, result, seconds), then
+    (None, None, None); (None, the exception, None) if it fails."""
+    try:
+        with RobotSession(setting.navigation_config) as session:
+            for index, planned in share:
+                results.put((index, *_navigate(session, setting, planned)))
+        results.put((None, None, None))
+    except Exception as exc:  # the parent raises it: a worker has no console
+        try:
+            pickle.dumps(exc)
+        except Exception:
+            exc = RuntimeError(f"a navigation worker failed: {type(exc).__name__}: {exc}")
+        results.put((None, exc, None))
 
 
 def run_plan(setting: RunSetting, plan: Sequence[PlannedRun], workers: int, session: RobotSession | None,
              advance: Callable) -> tuple[list[RunResult], dict[str, float]]:
     """Every planned run, its result in plan order, and the wall time per method
     (summed over the runs). ``workers`` 1 runs them in ``session``; more start that
-    many processes (each its own simulator), which take the runs as they come
-    free. ``advance(1, line)`` after each run."""
+    many processes, each with a simulator of its own and a fixed share of the plan
+    (every ``workers``-th run), so which process runs what, and in what order,
+    never depends on timing. ``advance(1, line)`` after each run."""
     results: list[RunResult | None] = [None] * len(plan)
     wall_s: dict[str, float] = {}
 
@@ -107,8 +113,25 @@ def run_plan(setting: RunSetting, plan: Sequence[PlannedRun], workers: int, sess
             done(index, *_navigate(session, setting, planned))
         return results, wall_s
     context = multiprocessing.get_context("spawn")  # no forked copies of this process's threads
-    with ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker, initargs=(setting,)) as pool:
-        futures = [pool.submit(_navigate_in_worker, index, planned) for index, planned in enumerate(plan)]
-        for future in as_completed(futures):
-            done(*future.result())
+    queue = context.Queue()
+    indexed = list(enumerate(plan))
+    processes = [context.Process(target=_navigate_share, args=(setting, indexed[k::workers], queue), daemon=True)
+                 for k in range(workers)]
+    for process in processes:
+        process.start()
+    try:
+        finished = 0
+        while finished < len(processes):
+            index, result, seconds = queue.get()
+            if index is not None:
+                done(index, result, seconds)
+            elif result is not None:
+                raise result
+            else:
+                finished += 1
+    finally:
+        for process in processes:
+            process.join(timeout=5)
+            if process.is_alive():
+                process.terminate()
     return results, wall_s

@@ -14,8 +14,6 @@ import click
 from brain.config import load_config
 from brain.worlds import with_world
 
-MAX_WORKERS = 4  # navigation processes by default: each holds a simulator and a model (a few hundred MB)
-
 
 class _Quiet:
     """A progress bar that shows nothing (not a terminal, or CI)."""
@@ -59,9 +57,9 @@ _COMMON = [
     click.option("--runs", type=click.IntRange(min=1), default=5, show_default=True,
                  help="Runs per scenario start and method (the thesis: 5)."),
     click.option("--seed", type=int, default=1, show_default=True),
-    click.option("--workers", type=click.IntRange(min=1), default=None,
-                 help="Processes for the navigation runs, each its own simulator (default: the CPU count, at most "
-                      f"{MAX_WORKERS}); the table is the same for any number."),
+    click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True,
+                 help="Processes for the navigation runs, each with a simulator of its own and a fixed share of "
+                      "the runs: the same number gives the same table on any machine."),
 ]
 
 
@@ -82,7 +80,7 @@ def demo(config_path, out, steps, runs, seed, workers):
 
     run_experiment(config, Path(out), steps, runs, ["pose-map", "value-iteration", "random", "oracle"], None,
                    config.processing.clusters, config.processing.method, config.processing.pca, seed,
-                   console=_console(), workers=_workers(workers))
+                   console=_console(), workers=workers)
 
 
 @click.group()
@@ -135,13 +133,9 @@ def navigation(config_path, out, steps, runs, seed, workers, method, clusters, p
                                    processing={"method": method, "clusters": clusters, "pca": pca})
     summary = run_experiment(config, Path(out), steps, runs, list(planners), test_world, clusters, method, pca, seed,
                              Path(dataset) if dataset else None, goal_tolerance, _pose_options(pose_option_values),
-                             Path(model_folder) if model_folder else None, _console(), _workers(workers))
+                             Path(model_folder) if model_folder else None, _console(), workers)
     if json_path:
         Path(json_path).write_text(json.dumps(summary, indent=2))
-
-
-def _workers(workers: int | None) -> int:
-    return workers if workers is not None else max(1, min(MAX_WORKERS, os.cpu_count() or 1))
 
 
 def _pose_options(values) -> dict:
