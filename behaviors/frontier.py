@@ -131,8 +131,9 @@ class FrontierMap:
         never photographed, else to the nearest not photographed recently;
         ``allowed``: the actions the first step may take (the rest of the path may
         use any not blocked). A pose chosen ``give_up_after`` times more than the
-        actions first planned to it, and still not photographed, is no goal any more (behind a wall, most likely: walls are only
-        learnt by bumping). None when no goal is within reach."""
+        actions first planned to it, and still not photographed, is no goal any
+        more (behind a wall, most likely: walls are only learnt by bumping). None
+        when no goal is within reach."""
         start = self.lattice_pose(odom_pose)
         first_of: dict[Pose, str | None] = {start: None}
         depth: dict[Pose, int] = {start: 0}

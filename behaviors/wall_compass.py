@@ -8,12 +8,13 @@ lattice's axes: the explorer already takes the building to be a lattice of
 steps and quarter turns from its start heading.
 
 Standing beside a flat wall, the sonars on that side (at 90, 50 and 30 deg on a
-Pioneer; or those ahead, facing one) hear it at ranges that fix the robot's angle to it: a sonar reports the
-nearest echo in its cone, on a flat wall the one along the cone's edge nearest to
-the perpendicular, so each range puts the wall at a perpendicular offset that
-depends on the angle, and only at the true angle do all the offsets agree. Three
-sonars or more must hear the wall and the offsets must agree within ``flat_mm``: a
-doorway, a chair or a wall ending beside the robot do not count. The wall's
+Pioneer; or those ahead, facing one) hear it at ranges that fix the robot's
+angle to it: a sonar reports the nearest echo in its cone, on a flat wall the
+one along the cone's edge nearest to the perpendicular, so each range puts the
+wall at a perpendicular offset that depends on the angle, and only at the true
+angle do all the offsets agree. Three sonars or more must hear the wall and the
+offsets must agree within ``flat_mm``: a doorway, a chair or a wall ending
+beside the robot do not count. The wall's
 direction is taken to be the lattice axis nearest to (corrected heading - angle)
 when it lies within ``gate_deg`` of one, and the corrected heading moves ``gain``
 of the way to (axis + angle). Walls off the lattice's axes are seldom within the
@@ -32,6 +33,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from body.arcos.angles import normalize_deg
+from body.robotstate import compose, relative
 
 Pose = tuple[float, float, float]  # (x_mm, y_mm, theta_deg)
 
@@ -70,16 +72,7 @@ class WallCompass:
         odom = (float(odom[0]), float(odom[1]), float(odom[2]))
         sonar = dict(sonar or {})
         self.readings += 1
-        if self.pose is None or self._odom is None:
-            x, y, theta = odom
-        else:
-            x0, y0, t0 = self._odom
-            c, s = math.cos(math.radians(t0)), math.sin(math.radians(t0))
-            ahead, aside = c * (odom[0] - x0) + s * (odom[1] - y0), -s * (odom[0] - x0) + c * (odom[1] - y0)
-            x, y, theta = self.pose
-            c, s = math.cos(math.radians(theta)), math.sin(math.radians(theta))
-            x, y = x + c * ahead - s * aside, y + s * ahead + c * aside
-            theta = normalize_deg(theta + normalize_deg(odom[2] - t0))
+        x, y, theta = odom if self._odom is None else compose(self.pose, relative(self._odom, odom))
         correction = self._correction(sonar, theta)
         if correction is not None:
             theta = normalize_deg(theta + self.gain * correction)
@@ -104,10 +97,10 @@ class WallCompass:
     def wall_angle(self, ranges: Mapping[int, float], side_deg: float, sonars: Sequence[int]) -> float | None:
         """[deg] the robot's heading relative to a flat wall whose normal points
         ``side_deg`` (robot frame: 90 left, -90 right, 0 ahead) when the robot is
-        square to it, heard by at least three of ``sonars``, or None. Each sonar's range,
-        along its cone's edge nearest to the wall's perpendicular, puts the wall at
-        a perpendicular offset; the angle is the one at which the offsets agree
-        best, and they must agree within ``flat_mm``."""
+        square to it, heard by at least three of ``sonars``, or None. Each sonar's
+        range, along its cone's edge nearest to the wall's perpendicular, puts the
+        wall at a perpendicular offset; the angle is the one at which the offsets
+        agree best, and they must agree within ``flat_mm``."""
         heard = [n for n in sonars if ranges.get(n, math.inf) <= self.max_range_mm]
         if len(heard) < 3:
             return None

@@ -66,8 +66,8 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
                    console: ExperimentConsole = ExperimentConsole(), workers: int = 1) -> dict:
     """Train (unless ``dataset`` or ``model`` is given: reuse it), process (unless
     ``model`` is given), navigate every scenario ``runs`` times per planner in
-    ``methods`` (in ``workers`` processes: the same table); show the tables and the
-    scoreboard on ``console``."""
+    ``methods`` (in ``workers`` processes, each a fixed share of the runs:
+    ``brain.navigation_pool``); show the tables and the scoreboard on ``console``."""
     from brain.learning.states import estimate_cluster_count
     from brain.map_report import describe_pose_map, map_truth, world_to_map
     from brain.processing import ProcessOptions, ProcessSummary, build_model

@@ -2,15 +2,15 @@
 
 Every (start, run) has its own seeded world (``navigate_once`` with ``run_seed``:
 the motion, sonar and camera noise, the people's walks, odometry and the
-navigator's draws start anew), so a run's result does not depend on which runs
+navigator's draws start anew), so a run's result hardly depends on which runs
 went before it in the same simulator. The runs can therefore go to several
-processes, each with a simulator of its own, and the results are those one
-process gives, up to the float rounding of the simulated clock's time, which
-grows as a process runs on (measured: the scoreboard's counts the same but for
-one, a few long runs a few mm or ms apart). Each process takes a fixed share of
-the plan, so a given number of workers gives the same table on any machine and
-under any load. The GIL keeps one process's simulator to one core; two processes
-use two.
+processes, each with a simulator of its own, and the results are nearly those
+one process gives: a few long runs come out a few mm or ms apart (measured on
+the default world: the scoreboard's counts the same but for one; the simulated
+clock's growing time is the likely cause, not yet confirmed). Each process
+takes a fixed share of the plan, so a given number of workers gives the same
+table on any machine and under any load. The GIL keeps one process's simulator
+to one core; two processes use two.
 """
 
 from __future__ import annotations
