@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from brain.learning.errors import LearningError
 from brain.learning.place_recognition import AppearanceSettings, CompassTable, compass, matching_part
 from brain.learning.pose_graph import wrap
 from brain.learning.pose_map import MapInput, MapSettings, candidate_matches
@@ -180,3 +181,35 @@ def test_beyond_its_budget_the_compass_compares_the_pictures_near_the_particles(
         assert abs(math.degrees(wrap(theta - math.radians(pose[2])))) < 20.0
     searches = [n for n in compared if n > 1]  # the strip compass of the matches found
     assert searches[0] == len(model.poses) and searches[-1] < 0.6 * len(model.poses)
+
+
+def test_a_goal_picture_in_another_light_is_placed_where_it_was_taken_when_rows_count(renderer):
+    """A warm evening light brightens the lab's east wall against the floor: the
+    whole strip's zero mean does not cancel that, and facing east the goal
+    pictures match a view metres away; compared row by row as well, each is
+    placed at its spot."""
+    model = _grid_model(renderer, _arena_grid())
+    warm = Renderer(load_world("default-warm"), 320, 240, seed=9)
+    goals = [(500.0, 2000.0, 0.0), (1000.0, 1500.0, 0.0), (2500.0, 1500.0, 0.0), (3500.0, 2500.0, 0.0)]
+    errors = {}
+    for rows in (0.0, 0.5):
+        navigator = PoseNavigator(model, rng=np.random.default_rng(0), compass_rows=rows)
+        errors[rows] = []
+        for goal in goals:
+            navigator.set_goal_picture(warm.render(goal))
+            errors[rows].append(math.hypot(navigator.goal_pose[0] - goal[0], navigator.goal_pose[1] - goal[1]))
+    assert max(errors[0.5]) <= 250.0
+    assert min(errors[0.0]) > 1000.0
+
+
+def test_rows_leave_the_turn_between_two_pictures_of_one_spot_as_it_was(renderer):
+    query = SETTINGS.describe(renderer.render((1500.0, 1500.0, 0.0)))
+    turns_deg = [-12.0, -5.0, 0.0, 5.0, 10.0]
+    references = np.stack([SETTINGS.describe(renderer.render((1500.0, 1500.0, t))) for t in turns_deg])
+    whole = CompassTable(references, SETTINGS).compare(query)
+    both = CompassTable(references, SETTINGS, row_weight=0.5).compare(query)
+    assert np.array_equal(both[1], whole[1])
+    assert both[0][2] == pytest.approx(0.0, abs=1e-3) and both[0][0] > both[0][1] > both[0][2]
+    assert np.array_equal(compass(query, references, SETTINGS, row_weight=0.5)[0], both[0])
+    with pytest.raises(LearningError):
+        compass(np.stack([query, query]), references[:2], SETTINGS, row_weight=0.5)

@@ -39,11 +39,21 @@ class PictureMatcher:
     the compass against 44% by PHOG and thumbnail (2630 training pictures). It
     compares every training picture (about 15 ms at 2630) up to ``compass_budget``
     of them; beyond, see ``find``.
+
+    ``row_weight``: how much the compass also compares each strip row by row,
+    which another light changes less (see ``CompassTable``; 0: the whole strip
+    alone), when placing a picture alone (a goal) among the training pictures;
+    ``localize_rows``: also in ``find``. Measured on the default arena's seed-1
+    map, 20 runs per start: rows in goal placement alone arrived in 71 of 80
+    runs (70 without) and on another day in 29 (24); rows in every search too,
+    62 and 35, with twice the false stops on the same day. Today's pictures
+    are compared with the goal picture, taken in today's light, by the whole
+    strip.
     """
 
     def __init__(self, model: PoseModel, matches: int = 24, use_compass: bool = True,
                  compass_sigma: float = 0.05, goal_sharpness: float = 4.0, search_by_compass: bool = False,
-                 localize_sigma: float = 0.05) -> None:
+                 localize_sigma: float = 0.05, row_weight: float = 0.0, localize_rows: bool = False) -> None:
         self.model = model
         self.matches = int(matches)
         self.use_compass = bool(use_compass) and model.appearance.strip_length > 0
@@ -54,7 +64,10 @@ class PictureMatcher:
         self.compass_budget = 4096  # training pictures the compass may compare per picture (about 20 ms)
         self.global_candidates = 256
         self._places = PlaceIndex(model.poses)
-        self._strips = CompassTable(model.appearances, model.appearance) if model.appearance.strip_length else None
+        self.row_weight = float(row_weight)
+        self.localize_rows = bool(localize_rows)
+        self._strips = (CompassTable(model.appearances, model.appearance, self.row_weight)
+                        if model.appearance.strip_length else None)
         self._goal_weighted: np.ndarray | None = None
         self.last_weighted: np.ndarray | None = None
         self.last_raw: np.ndarray | None = None
@@ -103,7 +116,7 @@ class PictureMatcher:
                 local = self._places.near(near)
                 if len(local) + self.global_candidates < len(self.model.poses):
                     among = np.union1d(local, found[0][:self.global_candidates])
-            poses, weights = self.compass_matches(appearance, count, self.localize_sigma, among)
+            poses, weights = self.compass_matches(appearance, count, self.localize_sigma, among, self.localize_rows)
             return poses, weights, float(d[0])
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
         return self.turned(appearance, found[0]), weights, float(d[0])
@@ -126,13 +139,13 @@ class PictureMatcher:
         return self._compass_to_goal
 
     def compass_matches(self, appearance: np.ndarray, count: int, sigma: float | None = None,
-                        among: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                        among: np.ndarray | None = None, rows: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Poses (turned by the compass) and weights of the ``count`` training
         pictures whose strips agree best with this one at any sideways shift: a
         goal picture taken a few tens of degrees from every training picture
         there still finds its place. Every training picture is compared, or
         those indexed by ``among``."""
-        distance, turn = self._compare(appearance, among)
+        distance, turn = self._compare(appearance, among, rows)
         order = np.argsort(distance, kind="stable")[:count]
         found = order if among is None else np.asarray(among, dtype=np.int64)[order]
         distance, turn = distance[order], turn[order]
@@ -151,11 +164,12 @@ class PictureMatcher:
             poses[:, 2] = wrap(poses[:, 2] + turn)
         return poses
 
-    def _compare(self, appearance: np.ndarray, among: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    def _compare(self, appearance: np.ndarray, among: np.ndarray | None,
+                 rows: bool = True) -> tuple[np.ndarray, np.ndarray]:
         if self._strips is None:
             count = len(self.model.poses) if among is None else len(among)
             return np.zeros(count), np.zeros(count)
-        return self._strips.compare(appearance, among)
+        return self._strips.compare(appearance, among, rows=rows)
 
 
 class PlaceIndex:

@@ -119,7 +119,7 @@ def strip_part(appearances: np.ndarray, settings: AppearanceSettings) -> np.ndar
 
 
 def compass(query: np.ndarray, references: np.ndarray, settings: AppearanceSettings,
-            block: int = 512) -> tuple[np.ndarray, np.ndarray]:
+            block: int = 512, row_weight: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """(distance, turn_rad) of query appearances against references (K, D); the
     query is one appearance (D,) or one per reference (K, D). The distance is the
     strips' at their best sideways shift (zero mean and unit length over the
@@ -128,12 +128,15 @@ def compass(query: np.ndarray, references: np.ndarray, settings: AppearanceSetti
     right in the picture when the camera turns left). Without strips: 0 and 0.
 
     Every shift's overlap sums come from one product of column pairs per
-    reference (its diagonals) and running column sums, in blocks of ``block``."""
+    reference (its diagonals) and running column sums, in blocks of ``block``.
+    ``row_weight``: see ``CompassTable`` (one query only)."""
     references = np.atleast_2d(references)
     if not settings.strip_length:
         return np.zeros(len(references)), np.zeros(len(references))
     if np.ndim(query) == 1:
-        return CompassTable(references, settings).compare(query)
+        return CompassTable(references, settings, row_weight).compare(query)
+    if row_weight:
+        raise LearningError("the compass weighs rows only for one query against many references")
     width, height = settings.strip_width, settings.strip_height
     q = strip_part(np.atleast_2d(np.asarray(query, dtype=np.float32)), settings).reshape(-1, height, width)
     r = strip_part(np.asarray(references, dtype=np.float32), settings).reshape(-1, height, width)
@@ -156,50 +159,99 @@ class CompassTable:
     products of every reference at every shift are one matrix product rather
     than a (W, W) product and a trace per shift per reference. The same
     arithmetic as for pairs, the products in float32 (a distance differs from
-    the pairs' by about 1e-6, up to 1e-3 for a picture against itself)."""
+    the pairs' by about 1e-6, up to 1e-3 for a picture against itself).
 
-    def __init__(self, appearances: np.ndarray, settings: AppearanceSettings) -> None:
+    ``row_weight`` > 0 also compares the strips with every row brought to zero
+    mean and unit length, and the distance at each shift becomes the mean of
+    the whole strip's and ``row_weight`` times the rows'. Another light (a warm
+    lamp, a dim evening) changes how bright the wall is against the floor, which
+    the whole strip's zero mean does not cancel and each row's does; rows
+    alone lose the contrast between wall and floor that tells places apart.
+    Measured on 200 fresh pictures at random free poses of the default arena
+    and its variants against the 2637 pictures of its seed-1 training, the
+    first match was within 500 mm and 45 deg of the truth for 95 / 77 / 83 /
+    67 / 37 % (same day / warm light / dim light / furniture moved / all of
+    it) by the whole strip, 94 / 81 / 88 / 68 / 44 % by rows, 97 / 80 / 94 /
+    71 / 42 % by both at a row weight of 0.5. At one spot the rows' distance
+    runs about twice the strip's (median 0.46 against 0.23), so 0.5 keeps the
+    scale that the navigator's thresholds were set on."""
+
+    def __init__(self, appearances: np.ndarray, settings: AppearanceSettings, row_weight: float = 0.0) -> None:
         self.settings = settings
         self.height, self.width = settings.strip_height, settings.strip_width
         self.widest = min(settings.strip_max_shift, self.width - 2)
-        self.strips = np.ascontiguousarray(strip_part(np.atleast_2d(appearances), settings), dtype=np.float32)
-        columns = self.strips.reshape(-1, self.height, self.width)
+        self.row_weight = float(row_weight)
+        strips = np.ascontiguousarray(strip_part(np.atleast_2d(appearances), settings), dtype=np.float32)
+        self._tables = [_StripSums(strips, self.height, self.width)]
+        if self.row_weight:
+            self._tables.append(_StripSums(_rows_to_unit(strips, self.height, self.width), self.height, self.width))
+
+    def __len__(self) -> int:
+        return len(self._tables[0].strips)
+
+    def compare(self, query: np.ndarray, among: np.ndarray | None = None, block: int = 8192,
+                rows: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """(distance, turn_rad) of one appearance against every reference, or those
+        indexed by ``among``; ``rows`` False: by the whole strip alone."""
+        q = strip_part(np.asarray(query, dtype=np.float32), self.settings)
+        shifts = np.arange(-self.widest, self.widest + 1)
+        with_rows = bool(self.row_weight) and rows
+        queries = [q] if not with_rows else [q, _rows_to_unit(q[None], self.height, self.width)[0]]
+        slid = [table.slide(part, shifts) for table, part in zip(self._tables, queries)]
+        rows = np.arange(len(self)) if among is None else np.asarray(among, dtype=np.int64)
+        distance, turn = np.empty(len(rows)), np.empty(len(rows))
+        for start in range(0, len(rows), block):
+            chunk = slice(start, start + block) if among is None else rows[start:start + block]  # a view, or gathered
+            d = self._tables[0].distances(chunk, *slid[0])
+            if with_rows:
+                d = 0.5 * (d + self.row_weight * self._tables[1].distances(chunk, *slid[1]))
+            best = np.argmin(d, axis=1)  # the first of equals, as for pairs
+            distance[start:start + len(d)] = d[np.arange(len(d)), best]
+            turn[start:start + len(d)] = np.radians(shifts[best] * self.settings.hfov_deg / self.width)
+        return distance, turn
+
+
+class _StripSums:
+    """Strips (K, H * W) and their running column sums and squares, for ``CompassTable``."""
+
+    def __init__(self, strips: np.ndarray, height: int, width: int) -> None:
+        self.strips, self.height, self.width = strips, height, width
+        columns = strips.reshape(-1, height, width)
         self.column_sums = _running(columns.sum(axis=1, dtype=np.float64))
         self.column_squares = _running(np.einsum("khw,khw->kw", columns, columns, dtype=np.float64))
 
-    def __len__(self) -> int:
-        return len(self.strips)
-
-    def compare(self, query: np.ndarray, among: np.ndarray | None = None,
-                block: int = 8192) -> tuple[np.ndarray, np.ndarray]:
-        """(distance, turn_rad) of one appearance against every reference, or those indexed by ``among``."""
+    def slide(self, query: np.ndarray, shifts: np.ndarray) -> tuple:
+        """The query strip at every shift (H * W, shifts) with its overlap sums."""
         height, width = self.height, self.width
-        q = strip_part(np.asarray(query, dtype=np.float32), self.settings).reshape(height, width)
-        shifts = np.arange(-self.widest, self.widest + 1)
+        q = query.reshape(height, width)
         seen = width - np.abs(shifts)
         q0, r0 = np.maximum(shifts, 0), np.maximum(-shifts, 0)  # first column of each strip in the overlap
         slid = np.zeros((len(shifts), height, width), dtype=np.float32)
         for k in range(len(shifts)):
             slid[k, :, r0[k]:r0[k] + seen[k]] = q[:, q0[k]:q0[k] + seen[k]]
-        slid = slid.reshape(len(shifts), -1).T
         q64 = q.astype(np.float64)
         q_sum, q_sq = _running(q64.sum(axis=0)[None])[0], _running((q64 ** 2).sum(axis=0)[None])[0]
-        n = height * seen
         sa, saa = q_sum[q0 + seen] - q_sum[q0], q_sq[q0 + seen] - q_sq[q0]
-        rows = np.arange(len(self.strips)) if among is None else np.asarray(among, dtype=np.int64)
-        distance, turn = np.empty(len(rows)), np.empty(len(rows))
-        for start in range(0, len(rows), block):
-            chunk = slice(start, start + block) if among is None else rows[start:start + block]  # a view, or gathered
-            cross = self.strips[chunk] @ slid  # (K, shifts)
-            r_sum, r_sq = self.column_sums[chunk], self.column_squares[chunk]
-            sb, sbb = r_sum[:, r0 + seen] - r_sum[:, r0], r_sq[:, r0 + seen] - r_sq[:, r0]
-            dot = cross - sa * sb / n
-            norms = np.sqrt(np.maximum(saa - sa * sa / n, 1e-12) * np.maximum(sbb - sb * sb / n, 1e-12))
-            d = np.sqrt(np.maximum(2.0 - 2.0 * dot / norms, 0.0))
-            best = np.argmin(d, axis=1)  # the first of equals, as for pairs
-            distance[start:start + len(d)] = d[np.arange(len(d)), best]
-            turn[start:start + len(d)] = np.radians(shifts[best] * self.settings.hfov_deg / width)
-        return distance, turn
+        return slid.reshape(len(shifts), -1).T, sa, saa, height * seen, r0, seen
+
+    def distances(self, chunk, slid, sa, saa, n, r0, seen) -> np.ndarray:
+        """(K, shifts) strip distances of the references in ``chunk`` to the slid query."""
+        cross = self.strips[chunk] @ slid  # (K, shifts)
+        r_sum, r_sq = self.column_sums[chunk], self.column_squares[chunk]
+        sb, sbb = r_sum[:, r0 + seen] - r_sum[:, r0], r_sq[:, r0 + seen] - r_sq[:, r0]
+        dot = cross - sa * sb / n
+        norms = np.sqrt(np.maximum(saa - sa * sa / n, 1e-12) * np.maximum(sbb - sb * sb / n, 1e-12))
+        return np.sqrt(np.maximum(2.0 - 2.0 * dot / norms, 0.0))
+
+
+def _rows_to_unit(strips: np.ndarray, height: int, width: int) -> np.ndarray:
+    """Strips (K, H * W) with every row at zero mean and unit length, then the
+    whole at unit length; a flat row stays zero."""
+    rows = strips.reshape(-1, height, width).astype(np.float32)
+    rows = rows - rows.mean(axis=2, keepdims=True)
+    rows /= np.maximum(np.linalg.norm(rows, axis=2, keepdims=True), 1e-6)
+    flat = rows.reshape(len(rows), -1)
+    return np.ascontiguousarray(flat / np.maximum(np.linalg.norm(flat, axis=1, keepdims=True), 1e-6))
 
 
 def _running(values: np.ndarray) -> np.ndarray:

@@ -85,13 +85,14 @@ class PoseNavigator:
     ``arrive_mm`` / ``arrive_deg`` / ``arrive_confidence``: when a goal pose
     counts as reached (``picture_arrive_mm`` / ``picture_arrive_deg`` for a goal
     picture, whose own match then judges the heading; ``close_compass`` /
-    ``close_arrive_mm``: see ``at_goal``); ``goal_match``: how close (in same-spot scales) the
-    picture must be to the goal picture; ``goal_hypotheses``: goal places one
-    goal picture may stand for; ``goal_sharpness``: how much more PHOG is
-    trusted when placing one picture alone; ``search_by_compass`` / ``localize_sigma``:
-    see ``PictureMatcher``; ``qmdp``: choose on the whole belief
-    instead of the believed pose; ``learn``: bumps block the plan (when the belief
-    holds ``learn_confidence`` near its pose); the rest as in ``Navigator``.
+    ``close_arrive_mm``: see ``at_goal``); ``goal_match``: how close (in same-spot
+    scales) the picture must be to the goal picture; ``goal_hypotheses``: goal
+    places one goal picture may stand for; ``goal_sharpness``: how much more PHOG
+    is trusted when placing one picture alone; ``search_by_compass``,
+    ``localize_sigma``, ``localize_rows`` and ``compass_rows`` (its ``row_weight``):
+    see ``PictureMatcher``; ``qmdp``: choose on the whole belief instead of the
+    believed pose; ``learn``: bumps block the plan (when the belief holds
+    ``learn_confidence`` near its pose); the rest as in ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -101,12 +102,11 @@ class PoseNavigator:
                  resetting: float = 0.03, arrive_mm: float = 350.0, arrive_deg: float = 40.0,
                  picture_arrive_mm: float = 350.0, picture_arrive_deg: float = 40.0,
                  arrive_confidence: float = 0.6, goal_match: float | None = 2.5, goal_hypotheses: int = 4,
-                 goal_sharpness: float = 4.0,
-                 qmdp: bool = False,
-                 goal_value: float = 100.0, discount: float = 0.95,
+                 goal_sharpness: float = 4.0, qmdp: bool = False, goal_value: float = 100.0, discount: float = 0.95,
                  learn: bool = True, learn_confidence: float = 0.5, use_compass: bool = True,
                  compass_sigma: float = 0.05, goal_compass: float = 0.5, close_compass: float = 0.35,
-                 close_arrive_mm: float = 500.0, search_by_compass: bool = True, localize_sigma: float = 0.1) -> None:
+                 close_arrive_mm: float = 500.0, search_by_compass: bool = True, localize_sigma: float = 0.1,
+                 compass_rows: float = 0.5, localize_rows: bool = False) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -138,7 +138,7 @@ class PoseNavigator:
         self.close_arrive_mm = float(close_arrive_mm)
         self.learn_confidence = float(learn_confidence)
         self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness,
-                                       bool(search_by_compass), localize_sigma)
+                                       bool(search_by_compass), localize_sigma, compass_rows, localize_rows)
         self._selectable = np.array([a not in model.enforced_actions for a in model.actions])
         cell_mm, headings = lattice_for(model.motions)
         self.planner_model = LatticePlanner(FreeSpace(model.poses, [model.paths()], cell_mm), model.motions,
