@@ -213,3 +213,18 @@ def test_rows_leave_the_turn_between_two_pictures_of_one_spot_as_it_was(renderer
     assert np.array_equal(compass(query, references, SETTINGS, row_weight=0.5)[0], both[0])
     with pytest.raises(LearningError):
         compass(np.stack([query, query]), references[:2], SETTINGS, row_weight=0.5)
+
+
+@pytest.mark.parametrize("localize_rows", [False, True])
+def test_localization_compares_rows_only_when_asked(renderer, localize_rows):
+    """Each step's search keeps the whole strip unless ``localize_rows``: in the
+    warm light facing east its best match then lies at the robot's spot."""
+    model = _grid_model(renderer, _arena_grid())
+    warm = Renderer(load_world("default-warm"), 320, 240, seed=9)
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0), localize_rows=localize_rows)
+    errors = []
+    for spot in [(500.0, 2000.0, 0.0), (1000.0, 1500.0, 0.0), (2500.0, 1500.0, 0.0), (3500.0, 2500.0, 0.0)]:
+        poses, weights, _ = navigator.pictures.find(navigator.describe(warm.render(spot)))
+        best = poses[int(np.argmax(weights))]
+        errors.append(math.hypot(best[0] - spot[0], best[1] - spot[1]))
+    assert (max(errors) <= 250.0) if localize_rows else (min(errors) > 1000.0)
