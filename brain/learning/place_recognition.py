@@ -198,10 +198,10 @@ class CompassTable:
         with_rows = bool(self.row_weight) and rows
         queries = [q] if not with_rows else [q, _rows_to_unit(q[None], self.height, self.width)[0]]
         slid = [table.slide(part, shifts) for table, part in zip(self._tables, queries)]
-        rows = np.arange(len(self)) if among is None else np.asarray(among, dtype=np.int64)
-        distance, turn = np.empty(len(rows)), np.empty(len(rows))
-        for start in range(0, len(rows), block):
-            chunk = slice(start, start + block) if among is None else rows[start:start + block]  # a view, or gathered
+        indices = np.arange(len(self)) if among is None else np.asarray(among, dtype=np.int64)
+        distance, turn = np.empty(len(indices)), np.empty(len(indices))
+        for start in range(0, len(indices), block):
+            chunk = slice(start, start + block) if among is None else indices[start:start + block]  # a view, or gathered
             d = self._tables[0].distances(chunk, *slid[0])
             if with_rows:
                 d = 0.5 * (d + self.row_weight * self._tables[1].distances(chunk, *slid[1]))
