@@ -18,6 +18,7 @@ from __future__ import annotations
 import multiprocessing
 import pickle
 import time
+from queue import Empty
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
@@ -120,18 +121,38 @@ def run_plan(setting: RunSetting, plan: Sequence[PlannedRun], workers: int, sess
     for process in processes:
         process.start()
     try:
-        finished = 0
-        while finished < len(processes):
-            index, result, seconds = queue.get()
-            if index is not None:
-                done(index, result, seconds)
-            elif result is not None:
-                raise result
-            else:
-                finished += 1
+        collect(queue, processes, done)
     finally:
         for process in processes:
             process.join(timeout=5)
             if process.is_alive():
                 process.terminate()
     return results, wall_s
+
+
+def collect(results, processes: Sequence, done: Callable, poll_s: float = 1.0) -> None:
+    """Hand each (index, result, seconds) on the ``results`` queue to ``done``
+    until every process has said it is finished; raise a worker's exception as
+    itself. A process that ends without a word (killed, out of memory) would
+    leave the queue empty for ever: once every process has ended and the queue
+    stays empty for two polls of ``poll_s`` (what an ended process sent is
+    already in its pipe), that is an error."""
+    finished = 0
+    quiet_polls = 0
+    while finished < len(processes):
+        try:
+            index, result, seconds = results.get(timeout=poll_s)
+        except Empty:
+            quiet_polls = quiet_polls + 1 if not any(p.is_alive() for p in processes) else 0
+            if quiet_polls >= 2:
+                codes = ", ".join(str(p.exitcode) for p in processes)
+                raise RuntimeError(f"a navigation worker ended without its results (exit codes {codes}); "
+                                   f"run again with --workers 1 to see why") from None
+            continue
+        quiet_polls = 0
+        if index is not None:
+            done(index, result, seconds)
+        elif result is not None:
+            raise result
+        else:
+            finished += 1

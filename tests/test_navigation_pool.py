@@ -1,0 +1,45 @@
+"""The parent's side of the navigation workers: collecting their results."""
+
+from __future__ import annotations
+
+import queue
+
+import pytest
+
+from brain.navigation_pool import collect
+
+
+class _Ended:
+    """A worker process that has ended, with its exit code."""
+
+    def __init__(self, exitcode: int) -> None:
+        self.exitcode = exitcode
+
+    def is_alive(self) -> bool:
+        return False
+
+
+def _queue(*items) -> queue.Queue:
+    results = queue.Queue()
+    for item in items:
+        results.put(item)
+    return results
+
+
+def test_every_result_is_handed_on_until_each_worker_has_finished():
+    results = _queue((0, "a", 1.0), (None, None, None), (1, "b", 2.0), (None, None, None))
+    seen = []
+    collect(results, [_Ended(0), _Ended(0)], lambda *args: seen.append(args), poll_s=0.01)
+    assert seen == [(0, "a", 1.0), (1, "b", 2.0)]
+
+
+def test_a_worker_that_ended_without_a_word_is_an_error_not_a_wait_for_ever():
+    results = _queue((0, "a", 1.0), (None, None, None))  # the second worker was killed
+    with pytest.raises(RuntimeError, match=r"ended without its results \(exit codes 0, -9\)"):
+        collect(results, [_Ended(0), _Ended(-9)], lambda *args: None, poll_s=0.01)
+
+
+def test_a_worker_error_is_raised_as_itself():
+    results = _queue((None, ValueError("no such place"), None))
+    with pytest.raises(ValueError, match="no such place"):
+        collect(results, [_Ended(1)], lambda *args: None, poll_s=0.01)
