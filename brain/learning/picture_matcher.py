@@ -119,7 +119,7 @@ class PictureMatcher:
             poses, weights = self.compass_matches(appearance, count, self.localize_sigma, among, self.localize_rows)
             return poses, weights, float(d[0])
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
-        return self.turned(appearance, found[0]), weights, float(d[0])
+        return self.turned(appearance, found[0], self.localize_rows), weights, float(d[0])
 
     def set_goal(self, appearance: np.ndarray | None) -> None:
         """The goal picture's appearance, as described, to compare searched pictures with (None: none)."""
@@ -155,12 +155,12 @@ class PictureMatcher:
         weights = np.exp(-0.5 * ((distance - distance.min()) / sigma) ** 2) + 1e-12
         return poses, weights
 
-    def turned(self, appearance: np.ndarray, found: np.ndarray) -> np.ndarray:
+    def turned(self, appearance: np.ndarray, found: np.ndarray, rows: bool = True) -> np.ndarray:
         """The poses of training pictures ``found``, each turned by how far the
         compass says this picture's camera is turned from that one's."""
         poses = self.model.poses[found].copy()
         if self.use_compass:
-            _, turn = self._compare(appearance, found)
+            _, turn = self._compare(appearance, found, rows)
             poses[:, 2] = wrap(poses[:, 2] + turn)
         return poses
 
