@@ -72,7 +72,8 @@ def test_one_picture_against_a_table_of_references_agrees_with_the_pairwise_comp
     distance, turn = table.compare(query)
     assert np.abs(distance - pairs_distance).max() < 1e-4 and np.array_equal(turn, pairs_turn)
     some_distance, some_turn = table.compare(query, np.array([4, 1]))
-    assert np.array_equal(some_distance, distance[[4, 1]]) and np.array_equal(some_turn, turn[[4, 1]])
+    # float32 sums over a subset may round in another order (BLAS blocks by shape)
+    assert np.abs(some_distance - distance[[4, 1]]).max() < 1e-5 and np.array_equal(some_turn, turn[[4, 1]])
     assert np.array_equal(compass(query, references, SETTINGS)[1], turn)
 
 
