@@ -16,6 +16,7 @@ to one core; two processes use two.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import pickle
 import time
 from queue import Empty
@@ -76,13 +77,17 @@ def _navigate(session: RobotSession, setting: RunSetting, planned: PlannedRun) -
     return result, time.perf_counter() - began
 
 
-def _navigate_share(setting: RunSetting, share: list[tuple[int, PlannedRun]], results) -> None:
+def _navigate_share(setting: RunSetting, share: list[tuple[int, PlannedRun]], results, parent_pid: int) -> None:
     """A worker process: its share of the runs, in order, in a simulator of its own;
     each result onto the ``results`` queue as (index, result, seconds), then
-    (None, None, None); (None, the exception, None) if it fails."""
+    (None, None, None); (None, the exception, None) if it fails. It stops before
+    its next run once ``parent_pid`` is no longer its parent: a parent killed
+    outright cannot end its daemon workers, which would run on for nobody."""
     try:
         with RobotSession(setting.navigation_config) as session:
             for index, planned in share:
+                if os.getppid() != parent_pid:
+                    return
                 results.put((index, *_navigate(session, setting, planned)))
         results.put((None, None, None))
     except Exception as exc:  # the parent raises it: a worker has no console
@@ -116,7 +121,8 @@ def run_plan(setting: RunSetting, plan: Sequence[PlannedRun], workers: int, sess
     context = multiprocessing.get_context("spawn")  # no forked copies of this process's threads
     queue = context.Queue()
     indexed = list(enumerate(plan))
-    processes = [context.Process(target=_navigate_share, args=(setting, indexed[k::workers], queue), daemon=True)
+    processes = [context.Process(target=_navigate_share, args=(setting, indexed[k::workers], queue, os.getpid()),
+                                 daemon=True)
                  for k in range(workers)]
     for process in processes:
         process.start()

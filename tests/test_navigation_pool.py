@@ -43,3 +43,34 @@ def test_a_worker_error_is_raised_as_itself():
     results = _queue((None, ValueError("no such place"), None))
     with pytest.raises(ValueError, match="no such place"):
         collect(results, [_Ended(1)], lambda *args: None, poll_s=0.01)
+
+
+class _Session:
+    def __init__(self, config) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        return None
+
+
+def test_a_worker_whose_parent_is_gone_stops_before_its_next_run(monkeypatch):
+    """A parent killed outright leaves its daemon workers running; each stops
+    before its next run once its parent process is no longer its parent."""
+    import brain.navigation_pool as pool
+
+    parents = iter([100, 100, 1])  # the parent dies during the second run
+    ran = []
+    monkeypatch.setattr(pool, "RobotSession", _Session)
+    monkeypatch.setattr(pool.os, "getppid", lambda: next(parents))
+    monkeypatch.setattr(pool, "_navigate", lambda session, setting, planned: ran.append(planned) or ("r", 1.0))
+
+    class _Setting:
+        navigation_config = None
+
+    results = queue.Queue()
+    pool._navigate_share(_Setting(), [(0, "a"), (1, "b"), (2, "c"), (3, "d")], results, parent_pid=100)
+    assert ran == ["a", "b"]
+    assert [results.get_nowait() for _ in range(results.qsize())] == [(0, "r", 1.0), (1, "r", 1.0)]
