@@ -100,7 +100,8 @@ def write_results_json(results: list[RunResult], path: Path, extra: dict | None 
     rows = []
     for r in results:
         row = asdict(r)
-        row.pop("trail")
+        trail = row.pop("trail")
+        row["final_pose"] = list(trail[-1]) if trail else None  # the truth where it stopped (x_mm, y_mm, theta_deg)
         row["success"] = r.success
         rows.append(row)
     path.write_text(json.dumps({"runs": rows, **(extra or {})}, indent=2))
