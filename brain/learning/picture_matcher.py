@@ -14,8 +14,11 @@ import numpy as np
 
 from brain.learning.errors import LearningError
 from brain.learning.place_recognition import CompassTable, compass, nearest, phog_part, thumbnail_part
+from brain.learning.pose_belief import best_matches_place, weighted_modes
+from brain.learning.pose_belief import near as poses_near  # ``find`` has a parameter named near
 from brain.learning.pose_graph import wrap
 from brain.learning.pose_model import PoseModel
+from brain.learning.visual_homing import Zoom, zoom_to_goal
 
 
 class PictureMatcher:
@@ -72,8 +75,10 @@ class PictureMatcher:
         self.last_weighted: np.ndarray | None = None
         self.last_raw: np.ndarray | None = None
         self.goal_weighted: np.ndarray | None = None
-        self._goal_raw: np.ndarray | None = None
+        self.goal_raw: np.ndarray | None = None
         self._compass_to_goal: float | None = None  # of the last searched picture, once asked
+        self._zoom_to_goal: Zoom | None = None  # likewise
+        self.last_compass_best: float | None = None  # the best distance of the last compass_matches
         self._weighted = weighted_appearances(model.appearances, model)
         self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
 
@@ -103,7 +108,7 @@ class PictureMatcher:
         weighted = weighted_appearances(appearance[None], self.model)
         self.last_weighted = weighted[0]
         self.last_raw = appearance
-        self._compass_to_goal = None
+        self._compass_to_goal = self._zoom_to_goal = None
         count = count or self.matches
         pruned = (self.search_by_compass and near is not None and len(near) > 0
                   and len(self.model.poses) > self.compass_budget)
@@ -121,22 +126,54 @@ class PictureMatcher:
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
         return self.turned(appearance, found[0], self.localize_rows), weights, float(d[0])
 
+    def goal_places(self, appearance: np.ndarray, sigma: np.ndarray, count: int) -> list[np.ndarray]:
+        """Up to ``count`` distinct places (x_mm, y_mm, theta_rad) where a picture
+        alone (a goal) may have been taken, the most likely first: where its best
+        compass matches were taken, then the modes of its compass, sharpened and
+        plain matches, each at least two ``sigma`` (mm, rad) from those before."""
+        poses, weights, best = self.find(appearance, count=2 * self.matches)
+        if best > 4.0:
+            raise LearningError(f"the goal picture matches no training picture well (best distance {best:.2f}); "
+                                f"take it where the robot was trained")
+        sharp_poses, sharp_weights, _ = self.find(appearance, count=2 * self.matches, sharpen=True)
+        found = [weighted_modes(sharp_poses, sharp_weights, sigma, count)]
+        if self.use_compass:
+            poses_w = self.compass_matches(appearance, 2 * self.matches)
+            found[:0] = [[best_matches_place(*poses_w, sigma)], weighted_modes(*poses_w, sigma, count)]
+        found.append(weighted_modes(poses, weights, sigma, count))
+        first = found[0][0]
+        others = []
+        for mode in (m for modes in found for m in modes):
+            if not poses_near(np.array([first] + others), mode, 2 * sigma[0], 2 * sigma[1]).any():
+                others.append(mode)
+        return [first] + others[:count - 1]
+
     def set_goal(self, appearance: np.ndarray | None) -> None:
         """The goal picture's appearance, as described, to compare searched pictures with (None: none)."""
-        self._goal_raw = None if appearance is None else np.asarray(appearance, dtype=np.float32)
-        self.goal_weighted = None if appearance is None else weighted_appearances(self._goal_raw[None], self.model)[0]
-        self._compass_to_goal = None
+        self.goal_raw = None if appearance is None else np.asarray(appearance, dtype=np.float32)
+        self.goal_weighted = None if appearance is None else weighted_appearances(self.goal_raw[None], self.model)[0]
+        self._compass_to_goal = self._zoom_to_goal = None
 
     def searched_distance_to_goal(self) -> float:
         """The last searched picture's distance to the goal picture, as searched (in same-spot scales)."""
         return float(np.linalg.norm(self.last_weighted - self.goal_weighted))
 
-    def compass_to_goal(self) -> float:
+    def compass_to_goal(self, zoomed: bool = False) -> float:
         """How well the last searched picture's strip agrees with the goal picture's at
-        its best shift; computed once per picture however often it is asked."""
+        its best shift; computed once per picture however often it is asked.
+        ``zoomed``: at its best zoom too, if that agrees better (``zoom_to_goal``)."""
         if self._compass_to_goal is None:
-            self._compass_to_goal = float(compass(self.last_raw, self._goal_raw[None], self.model.appearance)[0][0])
+            self._compass_to_goal = float(compass(self.last_raw, self.goal_raw[None], self.model.appearance)[0][0])
+        if zoomed:
+            return min(self._compass_to_goal, self.zoom_to_goal().compass_distance)
         return self._compass_to_goal
+
+    def zoom_to_goal(self) -> Zoom:
+        """How the last searched picture's strip, magnified, agrees with the goal
+        picture's (``visual_homing``); computed once per picture."""
+        if self._zoom_to_goal is None:
+            self._zoom_to_goal = zoom_to_goal(self.last_raw, self.goal_raw, self.model.appearance)
+        return self._zoom_to_goal
 
     def compass_matches(self, appearance: np.ndarray, count: int, sigma: float | None = None,
                         among: np.ndarray | None = None, rows: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -144,9 +181,10 @@ class PictureMatcher:
         pictures whose strips agree best with this one at any sideways shift: a
         goal picture taken a few tens of degrees from every training picture
         there still finds its place. Every training picture is compared, or
-        those indexed by ``among``."""
+        those indexed by ``among``; ``last_compass_best`` keeps the best distance."""
         distance, turn = self._compare(appearance, among, rows)
         order = np.argsort(distance, kind="stable")[:count]
+        self.last_compass_best = float(distance[order[0]])
         found = order if among is None else np.asarray(among, dtype=np.int64)[order]
         distance, turn = distance[order], turn[order]
         poses = self.model.poses[found].copy()

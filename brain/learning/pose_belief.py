@@ -89,6 +89,35 @@ class ParticleFilter:
         return np.array([np.sum(w * p[:, 0]) / w.sum(), np.sum(w * p[:, 1]) / w.sum(), heading])
 
 
+def match_likelihood(particles: np.ndarray, poses: np.ndarray, weights: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """How well each particle agrees with where a picture's matches were taken
+    (poses (M, 3), weights (M,)), within ``sigma`` (mm, rad); never quite 0."""
+    dxy = np.hypot(particles[:, None, 0] - poses[None, :, 0], particles[:, None, 1] - poses[None, :, 1])
+    dth = wrap(particles[:, None, 2] - poses[None, :, 2])
+    kernel = np.exp(-0.5 * (dxy / sigma[0]) ** 2 - 0.5 * (dth / sigma[1]) ** 2)
+    return 1e-3 + kernel @ weights
+
+
+def bump_likelihood(particles: np.ndarray, motion: np.ndarray, is_free) -> np.ndarray:
+    """A drive that ended blocked happened where the way ahead is not known free:
+    particles with free space ahead (``is_free`` of poses) lose most of their
+    weight (a bump sensor in Monte Carlo localization). The particles have
+    already moved by the odometry of the bump, so the way ahead is judged from
+    where they were sent to: half the typical ``motion`` of that drive on."""
+    ahead = compose(particles, np.broadcast_to(0.5 * motion, particles.shape))
+    return np.where(is_free(ahead), 0.2, 1.0)
+
+
+def motion_sigma(motion: np.ndarray, floor: np.ndarray, fraction: float, blocked: bool) -> np.ndarray:
+    """The odometry noise (x, y, theta) of one relative motion: ``floor`` (mm, rad)
+    plus ``fraction`` of its length and turn and 2 deg per metre driven; three
+    times that for an action that ended blocked."""
+    length = math.hypot(motion[0], motion[1])
+    xy = floor[0] + fraction * length
+    theta = floor[1] + fraction * abs(motion[2]) + math.radians(2.0) * length / 1000.0
+    return np.array([xy, xy, theta]) * (3.0 if blocked else 1.0)
+
+
 def weighted_modes(poses: np.ndarray, weights: np.ndarray, sigma: np.ndarray, count: int) -> list[np.ndarray]:
     """Up to ``count`` places where weighted match poses gather, the heaviest
     first; a place needs 3 % of the heaviest's weight."""

@@ -29,10 +29,10 @@ the plan is solved again.
 
 The goal comes as a picture; one picture may stand for several places (a wall
 seen from close by looks alike all along it), so the navigator keeps a short
-list of goal places and moves on to the next when it stands at one and sees
-something other than the goal picture.
-
-Finding a picture's matches among the training pictures is ``picture_matcher``'s.
+list of goal places (``picture_matcher`` finds them, and every picture's
+matches) and moves on to the next when it stands at one and sees something
+other than the goal picture, or a step on when the goal picture looks like its
+own magnified (``visual_homing``).
 """
 
 from __future__ import annotations
@@ -45,10 +45,11 @@ import numpy as np
 from brain.learning.errors import LearningError
 from brain.learning.picture_matcher import PictureMatcher
 from brain.learning.policy import choose_action
-from brain.learning.pose_belief import ParticleFilter, best_matches_place, near, weighted_modes
-from brain.learning.pose_graph import compose, relative, wrap
+from brain.learning.pose_belief import ParticleFilter, bump_likelihood, match_likelihood, motion_sigma
+from brain.learning.pose_graph import compose, relative
 from brain.learning.pose_model import PoseModel
 from brain.learning.pose_planner import FreeSpace, LatticePlanner, lattice_for
+from brain.learning.visual_homing import goal_ahead
 
 PLANNERS = ("value-iteration", "random")
 BLOCKED_OUTCOMES = ("stalled", "obstacle")
@@ -90,9 +91,10 @@ class PoseNavigator:
     places one goal picture may stand for; ``goal_sharpness``: how much more PHOG
     is trusted when placing one picture alone; ``search_by_compass``,
     ``localize_sigma``, ``localize_rows`` and ``compass_rows`` (its ``row_weight``):
-    see ``PictureMatcher``; ``qmdp``: choose on the whole belief instead of the
-    believed pose; ``learn``: bumps block the plan (when the belief holds
-    ``learn_confidence`` near its pose); the rest as in ``Navigator``.
+    see ``PictureMatcher``; ``home_zoom``, ``home_moves`` (``_goal_ahead``), ``strict_goal``
+    (``_picture_matches_goal``); ``qmdp``: choose on the whole belief, not the believed
+    pose; ``learn``: bumps block the plan (when the belief holds ``learn_confidence``
+    near its pose); the rest as in ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -106,7 +108,8 @@ class PoseNavigator:
                  learn: bool = True, learn_confidence: float = 0.5, use_compass: bool = True,
                  compass_sigma: float = 0.05, goal_compass: float = 0.5, close_compass: float = 0.35,
                  close_arrive_mm: float = 500.0, search_by_compass: bool = True, localize_sigma: float = 0.1,
-                 compass_rows: float = 0.5, localize_rows: bool = False) -> None:
+                 compass_rows: float = 0.5, localize_rows: bool = False, home_zoom: float = 1.1,
+                 home_moves: int = 2, strict_goal: float = 0.4) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -137,9 +140,12 @@ class PoseNavigator:
         self.close_compass = float(close_compass)
         self.close_arrive_mm = float(close_arrive_mm)
         self.learn_confidence = float(learn_confidence)
+        self.home_zoom, self.home_moves, self.strict_goal = float(home_zoom), int(home_moves), float(strict_goal)
+        self._homed, self._homing, self._strict = 0, False, False  # homing moves made, one due; a strict goal
         self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness,
                                        bool(search_by_compass), localize_sigma, compass_rows, localize_rows)
         self._selectable = np.array([a not in model.enforced_actions for a in model.actions])
+        self._forward = model.forward_action
         cell_mm, headings = lattice_for(model.motions)
         self.planner_model = LatticePlanner(FreeSpace(model.poses, [model.paths()], cell_mm), model.motions,
                                             self._selectable, headings, discount, goal_value)
@@ -167,23 +173,8 @@ class PoseNavigator:
         matches give up to ``goal_hypotheses`` places, the most likely first;
         when the robot believes it stands at one but its picture does not match
         the goal picture, it drops that place and aims at the next."""
-        poses, weights, best = self.pictures.find(appearance, count=2 * self.pictures.matches)
-        if best > 4.0:
-            raise LearningError(f"the goal picture matches no training picture well (best distance {best:.2f}); "
-                                f"take it where the robot was trained")
-        sharp_poses, sharp_weights, _ = self.pictures.find(appearance, count=2 * self.pictures.matches, sharpen=True)
-        found = [weighted_modes(sharp_poses, sharp_weights, self.place_sigma, self.goal_hypotheses)]
-        if self.pictures.use_compass:
-            poses_w = self.pictures.compass_matches(appearance, 2 * self.pictures.matches)
-            found[:0] = [[best_matches_place(*poses_w, self.place_sigma)],
-                         weighted_modes(*poses_w, self.place_sigma, self.goal_hypotheses)]
-        found.append(weighted_modes(poses, weights, self.place_sigma, self.goal_hypotheses))
-        first = found[0][0]
-        others = []
-        for mode in (m for modes in found for m in modes):
-            if not near(np.array([first] + others), mode, 2 * self.place_sigma[0], 2 * self.place_sigma[1]).any():
-                others.append(mode)
-        self._hypotheses = [first] + others[:self.goal_hypotheses - 1]
+        self._hypotheses = self.pictures.goal_places(appearance, self.place_sigma, self.goal_hypotheses)
+        self._strict = self.pictures.use_compass and self.pictures.last_compass_best > self.strict_goal
         # A goal place's heading comes from pictures taken near it, often tens of
         # degrees off; the goal picture itself judges the heading at arrival.
         self.arrive = self.arrive_picture
@@ -203,6 +194,7 @@ class PoseNavigator:
 
     def _aim(self, pose) -> list[int]:
         self.goal_pose = np.asarray(pose, dtype=np.float64)
+        self._homed = 0
         self._goals = self.planner_model.set_goal(self.goal_pose, *self.arrive)
         return self._goals.tolist()
 
@@ -222,11 +214,15 @@ class PoseNavigator:
 
     def _picture_matches_goal(self) -> bool:
         """The last picture is close to the goal picture, as searched, or as the
-        compass slides it (a view a few degrees off)."""
-        if self.pictures.searched_distance_to_goal() <= self.goal_match:
+        compass slides it (a view a few degrees off). A goal picture whose best
+        compass match lay farther than ``strict_goal`` (another light, things
+        moved: its place is less sure, and look-alikes pass as searched) is
+        matched by the compass alone, which may also magnify the picture (a
+        step short: ``visual_homing``)."""
+        if not self._strict and self.pictures.searched_distance_to_goal() <= self.goal_match:
             return True
         compass_on = self.pictures.use_compass and self.goal_compass
-        return bool(compass_on) and self.pictures.compass_to_goal() <= self.goal_compass
+        return bool(compass_on) and self.pictures.compass_to_goal(zoomed=self._strict) <= self.goal_compass
 
     @property
     def goal_states(self) -> list[int]:
@@ -251,13 +247,14 @@ class PoseNavigator:
                 motion = relative(self._last_odom, odom)
             else:
                 motion = self._pending_motion
-            self.filter.move(motion, self._motion_sigma(motion, self._pending_blocked))
+            blocked = self._pending_blocked
+            self.filter.move(motion, motion_sigma(motion, self.motion_floor, self.motion_fraction, blocked))
         poses, weights, best = self.pictures.find(appearance, near=None if self.filter.empty else self.filter.poses)
         if self.filter.empty:
             self.filter.reset(poses, weights, self.place_sigma[0], self.place_sigma[1])
         elif self._bumped is not None:
-            self.filter.weigh(self._bump_likelihood(self._bumped))
-        self.filter.weigh(self._likelihood(poses, weights))
+            self.filter.weigh(bump_likelihood(self.filter.poses, self._bumped, self.planner_model.free.is_free))
+        self.filter.weigh(match_likelihood(self.filter.poses, poses, weights, self.place_sigma))
         self.filter.resample_if_needed()
         if self.resetting > 0:
             share = self.resetting * float(weights.max())
@@ -273,6 +270,7 @@ class PoseNavigator:
         self._estimate = PoseEstimate(tuple(float(v) for v in pose), confidence, state, best)
         if self._goals is not None:
             self._next_hypothesis_if_wrong()
+            self._homing = self._goal_ahead()
         return self._estimate
 
     def observe_true_pose(self, pose) -> PoseEstimate:
@@ -298,7 +296,11 @@ class PoseNavigator:
         A view the compass finds within ``close_compass`` of the goal picture
         widens the tolerance to ``close_arrive_mm``: the goal place, estimated from
         other pictures, often lies a few hundred mm from where the goal picture was
-        taken (measured: 25 of 80 runs gave up within 500 mm of the goal)."""
+        taken (measured: 25 of 80 runs gave up within 500 mm of the goal).
+        Not while the goal picture says it was taken a step ahead (``_goal_ahead``)."""
+        return self._arrived() and not self._homing
+
+    def _arrived(self) -> bool:
         if self._estimate is None or self.goal_pose is None:
             return False
         if self.pictures.goal_weighted is None or self.goal_match is None or self.pictures.last_weighted is None:
@@ -316,6 +318,9 @@ class PoseNavigator:
             raise LearningError("observe a picture before asking for an action")
         q_row = self._belief_q_row()
         state, confidence = self._estimate.state, self._estimate.confidence
+        if self._homing:
+            self._homed += 1
+            return PoseChoice(self.model.actions[self._forward], state, confidence, True)
         if self.planner != "random" and np.isfinite(q_row).any():
             pick = choose_action(q_row, self.epsilon, self.rng)
             index, greedy = pick.index, pick.greedy
@@ -338,6 +343,8 @@ class PoseNavigator:
         else:
             self._reported = None
         self._pending_blocked = self._pending_blocked or blocked or action not in names
+        if blocked and self._homing:
+            self._homed = self.home_moves  # the way to the goal picture's spot is not free from here
         if blocked and action in names and math.hypot(*self.model.motions[names.index(action)][:2]) > 0:
             self._bumped = np.nan_to_num(self.model.motions[names.index(action)])
         if (blocked and self.learn and action in names and self._selectable[names.index(action)]
@@ -354,29 +361,16 @@ class PoseNavigator:
         self._bumped = None
 
     # ------------------------------------------------------------------ internals
-    def _likelihood(self, poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
-        particles = self.filter.poses
-        dxy = np.hypot(particles[:, None, 0] - poses[None, :, 0], particles[:, None, 1] - poses[None, :, 1])
-        dth = wrap(particles[:, None, 2] - poses[None, :, 2])
-        kernel = np.exp(-0.5 * (dxy / self.place_sigma[0]) ** 2 - 0.5 * (dth / self.place_sigma[1]) ** 2)
-        return 1e-3 + kernel @ weights
-
-    def _bump_likelihood(self, motion: np.ndarray) -> np.ndarray:
-        """A drive that ended blocked happened where the way ahead is not known
-        free: particles with free space ahead lose most of their weight (a bump
-        sensor in Monte Carlo localization). The particles have already moved by
-        the odometry of the bump, so the way ahead is judged from where they were
-        sent to."""
-        ahead = compose(self.filter.poses, np.broadcast_to(0.5 * motion, self.filter.poses.shape))
-        free_ahead = self.planner_model.free.is_free(ahead)
-        return np.where(free_ahead, 0.2, 1.0)
-
-    def _motion_sigma(self, motion: np.ndarray, blocked: bool) -> np.ndarray:
-        length = math.hypot(motion[0], motion[1])
-        xy = self.motion_floor[0] + self.motion_fraction * length
-        theta = self.motion_floor[1] + self.motion_fraction * abs(motion[2]) + math.radians(2.0) * length / 1000.0
-        sigma = np.array([xy, xy, theta])
-        return sigma * (3.0 if blocked else 1.0)
+    def _goal_ahead(self) -> bool:
+        """Arrived by the belief and the picture, but the goal picture looks like
+        today's magnified by ``home_zoom`` or more (``visual_homing``): it was
+        taken ahead, so the robot moves on, up to ``home_moves`` times per goal
+        place. The goal place, estimated from other pictures, may lie a lattice
+        step from where the goal picture was taken."""
+        if (not self.home_zoom or self._forward is None or self._homed >= self.home_moves
+                or self.pictures.goal_raw is None or not self._arrived()):
+            return False
+        return goal_ahead(self.pictures.zoom_to_goal(), self.home_zoom)
 
     def _belief_q_row(self) -> np.ndarray:
         """The action values of the believed pose or, with ``qmdp``, the
@@ -398,3 +392,4 @@ class PoseNavigator:
     def _require_goal(self) -> None:
         if self._goals is None:
             raise LearningError("set a goal (picture or pose) before navigating")
+
