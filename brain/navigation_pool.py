@@ -9,7 +9,8 @@ one process gives: a few long runs come out a few mm or ms apart (measured on
 the default world: the scoreboard's counts the same but for one; the simulated
 clock's growing time is the likely cause, not yet confirmed). Each process
 takes a fixed share of the plan, so a given number of workers gives the same
-table on any machine and under any load. The GIL keeps one process's simulator
+table on one machine under any load (another CPU may round float32 sums
+otherwise, and a few runs then differ). The GIL keeps one process's simulator
 to one core; two processes use two.
 """
 

@@ -59,7 +59,7 @@ _COMMON = [
     click.option("--seed", type=int, default=1, show_default=True),
     click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True,
                  help="Processes for the navigation runs, each with a simulator of its own and a fixed share of "
-                      "the runs: the same number gives the same table on any machine."),
+                      "the runs: the same number gives the same table on one machine, under any load."),
 ]
 
 
