@@ -1,7 +1,7 @@
 """A deterministic test double of the Brain's ``ActionBody`` that drives the
 simulator's true body (``sim.motion.SimBody``: footprint, collisions, sonar,
 actuation noise) directly, without the fake Pioneer's thread or ARCOS bytes: one
-thread, one virtual clock, the same run for the same seed on any machine.
+thread, one virtual clock, the same run for the same seed on one machine.
 
 Odometry is the commanded motion integrated (as the fake Pioneer's firmware does);
 the true pose drifts from it by the body's slip. Only the front ring of sonars
