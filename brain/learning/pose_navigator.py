@@ -392,4 +392,3 @@ class PoseNavigator:
     def _require_goal(self) -> None:
         if self._goals is None:
             raise LearningError("set a goal (picture or pose) before navigating")
-
