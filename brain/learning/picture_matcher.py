@@ -78,7 +78,6 @@ class PictureMatcher:
         self.goal_raw: np.ndarray | None = None
         self._compass_to_goal: float | None = None  # of the last searched picture, once asked
         self._zoom_to_goal: Zoom | None = None  # likewise
-        self.last_compass_best: float | None = None  # the best distance of the last compass_matches
         self._weighted = weighted_appearances(model.appearances, model)
         self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
 
@@ -121,24 +120,27 @@ class PictureMatcher:
                 local = self._places.near(near)
                 if len(local) + self.global_candidates < len(self.model.poses):
                     among = np.union1d(local, found[0][:self.global_candidates])
-            poses, weights = self.compass_matches(appearance, count, self.localize_sigma, among, self.localize_rows)
+            poses, weights, _ = self.compass_matches(appearance, count, self.localize_sigma, among, self.localize_rows)
             return poses, weights, float(d[0])
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
         return self.turned(appearance, found[0], self.localize_rows), weights, float(d[0])
 
-    def goal_places(self, appearance: np.ndarray, sigma: np.ndarray, count: int) -> list[np.ndarray]:
+    def goal_places(self, appearance: np.ndarray, sigma: np.ndarray,
+                    count: int) -> tuple[list[np.ndarray], float | None]:
         """Up to ``count`` distinct places (x_mm, y_mm, theta_rad) where a picture
         alone (a goal) may have been taken, the most likely first: where its best
         compass matches were taken, then the modes of its compass, sharpened and
-        plain matches, each at least two ``sigma`` (mm, rad) from those before."""
+        plain matches, each at least two ``sigma`` (mm, rad) from those before;
+        and its best compass distance (None without the compass)."""
         poses, weights, best = self.find(appearance, count=2 * self.matches)
         if best > 4.0:
             raise LearningError(f"the goal picture matches no training picture well (best distance {best:.2f}); "
                                 f"take it where the robot was trained")
         sharp_poses, sharp_weights, _ = self.find(appearance, count=2 * self.matches, sharpen=True)
         found = [weighted_modes(sharp_poses, sharp_weights, sigma, count)]
+        best_compass = None
         if self.use_compass:
-            poses_w = self.compass_matches(appearance, 2 * self.matches)
+            *poses_w, best_compass = self.compass_matches(appearance, 2 * self.matches)
             found[:0] = [[best_matches_place(*poses_w, sigma)], weighted_modes(*poses_w, sigma, count)]
         found.append(weighted_modes(poses, weights, sigma, count))
         first = found[0][0]
@@ -146,7 +148,7 @@ class PictureMatcher:
         for mode in (m for modes in found for m in modes):
             if not poses_near(np.array([first] + others), mode, 2 * sigma[0], 2 * sigma[1]).any():
                 others.append(mode)
-        return [first] + others[:count - 1]
+        return [first] + others[:count - 1], best_compass
 
     def set_goal(self, appearance: np.ndarray | None) -> None:
         """The goal picture's appearance, as described, to compare searched pictures with (None: none)."""
@@ -176,22 +178,21 @@ class PictureMatcher:
         return self._zoom_to_goal
 
     def compass_matches(self, appearance: np.ndarray, count: int, sigma: float | None = None,
-                        among: np.ndarray | None = None, rows: bool = True) -> tuple[np.ndarray, np.ndarray]:
+                        among: np.ndarray | None = None, rows: bool = True) -> tuple[np.ndarray, np.ndarray, float]:
         """Poses (turned by the compass) and weights of the ``count`` training
         pictures whose strips agree best with this one at any sideways shift: a
         goal picture taken a few tens of degrees from every training picture
         there still finds its place. Every training picture is compared, or
-        those indexed by ``among``; ``last_compass_best`` keeps the best distance."""
+        those indexed by ``among``; and the best distance."""
         distance, turn = self._compare(appearance, among, rows)
         order = np.argsort(distance, kind="stable")[:count]
-        self.last_compass_best = float(distance[order[0]])
         found = order if among is None else np.asarray(among, dtype=np.int64)[order]
         distance, turn = distance[order], turn[order]
         poses = self.model.poses[found].copy()
         poses[:, 2] = wrap(poses[:, 2] + turn)
         sigma = self.compass_sigma if sigma is None else sigma
         weights = np.exp(-0.5 * ((distance - distance.min()) / sigma) ** 2) + 1e-12
-        return poses, weights
+        return poses, weights, float(distance[0])
 
     def turned(self, appearance: np.ndarray, found: np.ndarray, rows: bool = True) -> np.ndarray:
         """The poses of training pictures ``found``, each turned by how far the

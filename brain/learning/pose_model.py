@@ -61,7 +61,7 @@ class PoseModel:
     def forward_action(self) -> int | None:
         """The selectable action that drives farthest straight ahead (None: none does)."""
         ahead = [(m[0], i) for i, (a, m) in enumerate(zip(self.actions, self.motions))
-                 if a not in self.enforced_actions and np.all(np.isfinite(m)) and m[0] > 0 and abs(m[2]) < 0.17]
+                 if a not in self.enforced_actions and np.all(np.isfinite(m)) and m[0] > 0 and abs(m[2]) < 0.17]  # 10 deg
         return max(ahead)[1] if ahead else None
 
     def paths(self) -> tuple[np.ndarray, np.ndarray]:

@@ -173,8 +173,8 @@ class PoseNavigator:
         matches give up to ``goal_hypotheses`` places, the most likely first;
         when the robot believes it stands at one but its picture does not match
         the goal picture, it drops that place and aims at the next."""
-        self._hypotheses = self.pictures.goal_places(appearance, self.place_sigma, self.goal_hypotheses)
-        self._strict = self.pictures.use_compass and self.pictures.last_compass_best > self.strict_goal
+        self._hypotheses, best_compass = self.pictures.goal_places(appearance, self.place_sigma, self.goal_hypotheses)
+        self._strict = best_compass is not None and best_compass > self.strict_goal
         # A goal place's heading comes from pictures taken near it, often tens of
         # degrees off; the goal picture itself judges the heading at arrival.
         self.arrive = self.arrive_picture
