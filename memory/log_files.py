@@ -241,12 +241,18 @@ def _row_bytes(row: tuple) -> int:
     _, name, _, kind, type_name, text = row
     return len(text.encode()) + 2 * len(name.encode()) + len(kind) + len(type_name) + ROW_OVERHEAD_BYTES
 
+
 def _move_database(source: Path, target: Path) -> None:
-    for suffix in ("", "-wal", "-shm"):
+    """Move a database and its -wal and -shm files. A reader closing its connection
+    to ``source`` deletes those two at any moment (it is the last one out), so a
+    companion gone between the look and the move is not an error: it is moved as
+    absent, and the target's stale one goes with it."""
+    os.replace(source, target)
+    for suffix in ("-wal", "-shm"):
         src, dst = Path(f"{source}{suffix}"), Path(f"{target}{suffix}")
-        if src.exists():
+        try:
             os.replace(src, dst)
-        else:
+        except FileNotFoundError:
             dst.unlink(missing_ok=True)
 
 

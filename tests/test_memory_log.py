@@ -228,6 +228,30 @@ def test_summaries_survive_rotations_under_them(tmp_path):
     assert len(archive.files()) == 4
 
 
+def test_a_rotation_survives_a_reader_deleting_the_wal_under_it(tmp_path, monkeypatch):
+    """The last reader to close a file deletes its -wal and -shm, at any moment:
+    here between the rotation's look at the -wal and its move."""
+    import memory.log_files as log_files
+
+    source, target = tmp_path / "memory.1.sqlite", tmp_path / "memory.2.sqlite"
+    for path, text in ((source, "db"), (Path(f"{source}-wal"), "wal"), (Path(f"{source}-shm"), "shm"),
+                       (Path(f"{target}-wal"), "stale wal")):
+        path.write_text(text)
+    real_replace = os.replace
+
+    def replace_after_a_reader_closed(src, dst):
+        if str(src).endswith("-wal"):
+            Path(src).unlink()
+        real_replace(src, dst)
+
+    monkeypatch.setattr(log_files.os, "replace", replace_after_a_reader_closed)
+    log_files._move_database(source, target)
+    assert target.read_text() == "db"
+    assert Path(f"{target}-shm").read_text() == "shm"
+    assert not Path(f"{target}-wal").exists()
+    assert not source.exists()
+
+
 def test_the_log_never_holds_virtual_time_back(tmp_path):
     clock = VirtualClock()
     with MemoryLog(tmp_path / "memory.sqlite", clock=clock) as log:
