@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from brain.learning.errors import LearningError
+from brain.learning.local_features import LocalFeatures, PictureKeypoints
 from brain.learning.place_recognition import CompassTable, compass, nearest, phog_part, thumbnail_part
 from brain.learning.pose_belief import best_matches_place, weighted_modes
 from brain.learning.pose_belief import near as poses_near  # ``find`` has a parameter named near
@@ -56,7 +57,8 @@ class PictureMatcher:
 
     def __init__(self, model: PoseModel, matches: int = 24, use_compass: bool = True,
                  compass_sigma: float = 0.05, goal_sharpness: float = 4.0, search_by_compass: bool = False,
-                 localize_sigma: float = 0.05, row_weight: float = 0.0, localize_rows: bool = False) -> None:
+                 localize_sigma: float = 0.05, row_weight: float = 0.0, localize_rows: bool = False,
+                 verify_goal: bool = True) -> None:
         self.model = model
         self.matches = int(matches)
         self.use_compass = bool(use_compass) and model.appearance.strip_length > 0
@@ -78,6 +80,9 @@ class PictureMatcher:
         self.goal_raw: np.ndarray | None = None
         self._compass_to_goal: float | None = None  # of the last searched picture, once asked
         self._zoom_to_goal: Zoom | None = None  # likewise
+        self.local_features = LocalFeatures() if verify_goal else None
+        self._keypoints = PictureKeypoints(model.pictures, self.local_features) if verify_goal else None
+        self.least_inliers = 20  # keypoint matches one homography explains, for a verified goal place
         self._weighted = weighted_appearances(model.appearances, model)
         self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
 
@@ -125,13 +130,15 @@ class PictureMatcher:
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
         return self.turned(appearance, found[0], self.localize_rows), weights, float(d[0])
 
-    def goal_places(self, appearance: np.ndarray, sigma: np.ndarray,
-                    count: int) -> tuple[list[np.ndarray], float | None]:
+    def goal_places(self, appearance: np.ndarray, sigma: np.ndarray, count: int,
+                    picture: np.ndarray | None = None) -> tuple[list[np.ndarray], float | None]:
         """Up to ``count`` distinct places (x_mm, y_mm, theta_rad) where a picture
         alone (a goal) may have been taken, the most likely first: where its best
         compass matches were taken, then the modes of its compass, sharpened and
         plain matches, each at least two ``sigma`` (mm, rad) from those before;
-        and its best compass distance (None without the compass)."""
+        and its best compass distance (None without the compass). Given the
+        ``picture`` itself, its verified place (``verified_place``) comes first
+        when it lies farther than that from the first of the others."""
         poses, weights, best = self.find(appearance, count=2 * self.matches)
         if best > 4.0:
             raise LearningError(f"the goal picture matches no training picture well (best distance {best:.2f}); "
@@ -143,12 +150,46 @@ class PictureMatcher:
             *poses_w, best_compass = self.compass_matches(appearance, 2 * self.matches)
             found[:0] = [[best_matches_place(*poses_w, sigma)], weighted_modes(*poses_w, sigma, count)]
         found.append(weighted_modes(poses, weights, sigma, count))
+        verified = None if picture is None else self.verified_place(appearance, picture, sigma)
+        if verified is not None and not poses_near(found[0][0][None], verified, 2 * sigma[0], 2 * sigma[1]).any():
+            found.insert(0, [verified])
         first = found[0][0]
         others = []
         for mode in (m for modes in found for m in modes):
             if not poses_near(np.array([first] + others), mode, 2 * sigma[0], 2 * sigma[1]).any():
                 others.append(mode)
         return [first] + others[:count - 1], best_compass
+
+    def verified_place(self, appearance: np.ndarray, picture: np.ndarray, sigma: np.ndarray,
+                       shortlist: int = 24) -> np.ndarray | None:
+        """Where the training pictures sharing the most keypoints with ``picture``
+        under one homography were taken (``local_features``), weighed by those
+        inliers and turned by the compass; the candidates are the ``shortlist``
+        best by the compass (with rows and without), sharpened and plain PHOG.
+        None without ``verify_goal``, or when no candidate shares
+        ``least_inliers`` (its files unreadable, say)."""
+        if self._keypoints is None:
+            return None
+        candidates = self._goal_candidates(np.asarray(appearance, dtype=np.float32), shortlist)
+        inliers = self._keypoints.inliers(self.local_features.describe(picture), candidates)
+        order = np.argsort(-inliers, kind="stable")
+        inliers, candidates = inliers[order], candidates[order]
+        enough = inliers >= self.least_inliers
+        if not enough.any():
+            return None
+        return best_matches_place(self.turned(appearance, candidates[enough]), inliers[enough].astype(np.float64), sigma)
+
+    def _goal_candidates(self, appearance: np.ndarray, count: int) -> np.ndarray:
+        lists = []
+        if self.use_compass:
+            lists += [np.argsort(self._compare(appearance, None, rows)[0], kind="stable")[:count] for rows in (True, False)]
+        if self._goal_weighted is None:
+            self._goal_weighted = weighted_appearances(self.model.appearances, self.model, self.goal_sharpness)
+        sharp, _ = nearest(weighted_appearances(appearance[None], self.model, self.goal_sharpness),
+                           self._goal_weighted, count)
+        plain, _ = nearest(weighted_appearances(appearance[None], self.model), self._weighted, count,
+                           reference_sq=self._weighted_sq)
+        return np.unique(np.concatenate(lists + [sharp[0], plain[0]]).astype(np.int64))
 
     def set_goal(self, appearance: np.ndarray | None) -> None:
         """The goal picture's appearance, as described, to compare searched pictures with (None: none)."""

@@ -92,7 +92,8 @@ class PoseNavigator:
     is trusted when placing one picture alone; ``search_by_compass``,
     ``localize_sigma``, ``localize_rows`` and ``compass_rows`` (its ``row_weight``):
     see ``PictureMatcher``; ``home_zoom``, ``home_moves`` (``_goal_ahead``), ``strict_goal``
-    (``_picture_matches_goal``); ``qmdp``: choose on the whole belief, not the believed
+    (``_picture_matches_goal``); ``verify_goal``: place a goal picture by its keypoints too
+    (``PictureMatcher.verified_place``); ``qmdp``: choose on the whole belief, not the believed
     pose; ``learn``: bumps block the plan (when the belief holds ``learn_confidence``
     near its pose); the rest as in ``Navigator``.
     """
@@ -109,7 +110,7 @@ class PoseNavigator:
                  compass_sigma: float = 0.05, goal_compass: float = 0.5, close_compass: float = 0.35,
                  close_arrive_mm: float = 500.0, search_by_compass: bool = True, localize_sigma: float = 0.1,
                  compass_rows: float = 0.5, localize_rows: bool = False, home_zoom: float = 1.1,
-                 home_moves: int = 2, strict_goal: float = 0.4) -> None:
+                 home_moves: int = 2, strict_goal: float = 0.4, verify_goal: bool = True) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -143,7 +144,8 @@ class PoseNavigator:
         self.home_zoom, self.home_moves, self.strict_goal = float(home_zoom), int(home_moves), float(strict_goal)
         self._homed, self._homing, self._strict = 0, False, False  # homing moves made, one due; a strict goal
         self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness,
-                                       bool(search_by_compass), localize_sigma, compass_rows, localize_rows)
+                                       bool(search_by_compass), localize_sigma, compass_rows, localize_rows,
+                                       verify_goal)
         self._selectable = np.array([a not in model.enforced_actions for a in model.actions])
         self._forward = model.forward_action
         cell_mm, headings = lattice_for(model.motions)
@@ -165,15 +167,17 @@ class PoseNavigator:
 
     def set_goal_picture(self, image: np.ndarray, tolerance: float = 0.0) -> list[int]:
         """Aim at where the goal picture's best matches were taken."""
-        return self.set_goal_features(self.describe(image))
+        return self.set_goal_features(self.describe(image), picture=image)
 
-    def set_goal_features(self, appearance: np.ndarray, tolerance: float = 0.0) -> list[int]:
+    def set_goal_features(self, appearance: np.ndarray, tolerance: float = 0.0,
+                          picture: np.ndarray | None = None) -> list[int]:
         """Aim at where the goal picture was taken. One picture is often ambiguous
         (a far wall changes little over a step; two walls may look alike), so its
         matches give up to ``goal_hypotheses`` places, the most likely first;
         when the robot believes it stands at one but its picture does not match
         the goal picture, it drops that place and aims at the next."""
-        self._hypotheses, best_compass = self.pictures.goal_places(appearance, self.place_sigma, self.goal_hypotheses)
+        self._hypotheses, best_compass = self.pictures.goal_places(appearance, self.place_sigma,
+                                                                   self.goal_hypotheses, picture)
         self._strict = best_compass is not None and best_compass > self.strict_goal
         # A goal place's heading comes from pictures taken near it, often tens of
         # degrees off; the goal picture itself judges the heading at arrival.

@@ -1,0 +1,118 @@
+"""Where a goal picture was taken, confirmed by the keypoints it shares with a
+training picture.
+
+PHOG, the thumbnail and the compass strip each sum the whole picture. When a
+chair stands in front of the goal, a person walks through the view and the
+evening light is warm, all three drift towards some other place: measured on
+the default arena's seed-1 map on another day (``default-changed``), every
+goal place of scenario 3 lay 2.5-3.6 m from where its goal picture was taken.
+Keypoints the chair does not hide still match, and pictures taken at one spot
+facing about one way are related by a homography (a turn of the camera moves
+every point by one projective map; a step aside moves near points more than
+far ones). So the count of keypoint matches one homography explains, fitted by
+RANSAC, tells the training picture taken where the goal picture was: there,
+the best of about 50 candidates lay 125 mm from the truth.
+
+ORB keypoints (OpenCV) on the histogram-equalized grey picture, Lowe's ratio
+test, ``cv2.findHomography``. Training pictures are read from their files, once
+per process and file (``PictureKeypoints``); a file that cannot be read is no
+candidate.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import cv2
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Keypoints:
+    """A picture's keypoints: (N, 2) pixel positions and (N, 32) ORB descriptors."""
+
+    points: np.ndarray
+    descriptors: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+
+class LocalFeatures:
+    """ORB keypoints of a picture and the homography inliers two pictures share.
+
+    ``keypoints``: at most so many per picture; ``ratio``: a match counts when
+    its descriptor is this much nearer than the second best; ``pixel_error``:
+    how far [px] a point may land from where the homography puts it."""
+
+    least_matches = 8  # fewer ratio-test matches than this: no homography is fitted
+
+    def __init__(self, keypoints: int = 500, ratio: float = 0.8, pixel_error: float = 4.0) -> None:
+        self.keypoints = int(keypoints)
+        self.ratio = float(ratio)
+        self.pixel_error = float(pixel_error)
+        self._orb = cv2.ORB_create(int(keypoints))
+        self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
+
+    def describe(self, image: np.ndarray) -> Keypoints:
+        grey = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        found, descriptors = self._orb.detectAndCompute(cv2.equalizeHist(grey), None)
+        points = np.array([k.pt for k in found], dtype=np.float32).reshape(-1, 2)
+        if descriptors is None:
+            descriptors = np.zeros((0, 32), dtype=np.uint8)
+        return Keypoints(points, descriptors)
+
+    def inliers(self, a: Keypoints, b: Keypoints) -> int:
+        """How many of ``a``'s keypoint matches in ``b`` one homography explains (0: too few to tell)."""
+        if len(a) < self.least_matches or len(b) < 2:
+            return 0
+        pairs = self._matcher.knnMatch(a.descriptors, b.descriptors, k=2)
+        good = [best for best, second in (p for p in pairs if len(p) == 2)
+                if best.distance < self.ratio * second.distance]
+        if len(good) < self.least_matches:
+            return 0
+        source = a.points[[m.queryIdx for m in good]]
+        target = b.points[[m.trainIdx for m in good]]
+        homography, mask = cv2.findHomography(source, target, cv2.RANSAC, self.pixel_error)
+        if homography is None or mask is None:
+            return 0
+        return int(mask.sum())
+
+
+class PictureKeypoints:
+    """The keypoints of pictures given by their files, read when first asked
+    for and kept for the rest of the process (the same file read by the next
+    navigator is not read again): ``None`` for a file that cannot be read."""
+
+    _kept: dict[tuple, Keypoints | None] = {}
+    _most_kept = 20_000  # pictures; beyond, the oldest are read again when asked for
+
+    def __init__(self, files: Sequence[str], features: LocalFeatures) -> None:
+        self.files = list(files)
+        self.features = features
+
+    def __call__(self, index: int) -> Keypoints | None:
+        path = Path(self.files[index])
+        try:
+            stat = path.stat()
+        except OSError:
+            return None
+        key = (os.fspath(path), stat.st_mtime_ns, stat.st_size, self.features.keypoints)
+        if key not in self._kept:
+            image = cv2.imread(os.fspath(path), cv2.IMREAD_GRAYSCALE)
+            if len(self._kept) >= self._most_kept:
+                self._kept.pop(next(iter(self._kept)))
+            self._kept[key] = None if image is None else self.features.describe(image)
+        return self._kept[key]
+
+    def inliers(self, picture: Keypoints, indices: np.ndarray) -> np.ndarray:
+        """The homography inliers ``picture`` shares with each picture ``indices`` (0: unreadable)."""
+        counts = np.zeros(len(indices), dtype=np.int64)
+        for k, index in enumerate(indices):
+            reference = self(int(index))
+            if reference is not None:
+                counts[k] = self.features.inliers(picture, reference)
+        return counts

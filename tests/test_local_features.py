@@ -1,0 +1,121 @@
+"""A goal picture placed by the keypoints it shares with the training pictures,
+when a chair in front of it, people and another light mislead the compass and
+PHOG (rendered pictures of the default arena, seeded)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from brain.learning.local_features import LocalFeatures, PictureKeypoints
+from brain.learning.place_recognition import AppearanceSettings
+from brain.learning.pose_map import MapSettings
+from brain.learning.pose_model import PoseModel
+from brain.learning.pose_navigator import PoseNavigator
+from sim.render import Renderer
+from sim.world import load_world
+from tests.test_compass import _arena_grid
+
+SETTINGS = AppearanceSettings()
+TRAINING = load_world("default")
+ANOTHER_DAY = load_world("default-changed")
+
+
+def _model_of_files(folder, poses, files=None) -> PoseModel:
+    """Pictures of the default arena rendered at ``poses`` [mm, mm, deg], saved in
+    ``folder`` and placed at their true poses; ``files``: name them so instead."""
+    renderer = Renderer(TRAINING, 320, 240, seed=5)
+    appearances, paths = [], []
+    for i, pose in enumerate(poses):
+        picture = renderer.render(pose)
+        path = folder / f"{i:06d}.png"
+        cv2.imwrite(str(path), picture)
+        appearances.append(SETTINGS.describe(picture))
+        paths.append(str(path))
+    n = len(poses)
+    truth = np.array([(x, y, math.radians(t)) for x, y, t in poses])
+    motions = np.array([(500.0, 0.0, 0.0), (0.0, 0.0, math.pi / 2), (0.0, 0.0, -math.pi / 2)])
+    return PoseModel(SETTINGS, MapSettings(), truth, np.stack(appearances), files or paths, np.arange(n),
+                     np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool), ["move", "left", "right"], motions,
+                     match_scales=(0.1, 0.7))
+
+
+@pytest.fixture(scope="module")
+def grid_model(tmp_path_factory):
+    return _model_of_files(tmp_path_factory.mktemp("grid"), _arena_grid())
+
+
+def _goal(name):
+    place = ANOTHER_DAY.places[name]
+    pose = (place.x_mm, place.y_mm, place.theta_deg)
+    return pose, Renderer(ANOTHER_DAY, 320, 240, seed=9).render(pose)
+
+
+def _error_mm(goal_place, pose) -> float:
+    return math.hypot(goal_place[0] - pose[0], goal_place[1] - pose[1])
+
+
+def test_one_homography_explains_many_keypoints_of_a_turned_view_and_few_of_a_view_elsewhere():
+    features = LocalFeatures()
+    renderer = Renderer(TRAINING, 320, 240, seed=5)
+    here = features.describe(renderer.render((3500.0, 3000.0, 0.0)))
+    turned = features.inliers(here, features.describe(renderer.render((3500.0, 3000.0, 12.0))))
+    elsewhere = features.inliers(here, features.describe(renderer.render((1000.0, 1000.0, 180.0))))
+    assert turned >= 60
+    assert elsewhere < 20  # PictureMatcher.least_inliers
+    assert features.inliers(here, features.describe(np.zeros((240, 320, 3), np.uint8))) == 0
+
+
+def test_another_days_goal_picture_is_placed_by_its_keypoints(grid_model):
+    """Scenario 3's goal on another day: a chair stands in front of it, a person
+    beside it, and the light is dim and warm. The compass and PHOG place it
+    nearly 2 m off; the keypoints it shares with the training picture taken
+    there put it first."""
+    goal, picture = _goal("scenario3-goal")
+    summed = PoseNavigator(grid_model, rng=np.random.default_rng(0), verify_goal=False)
+    summed.set_goal_picture(picture)
+    verified = PoseNavigator(grid_model, rng=np.random.default_rng(0))
+    verified.set_goal_picture(picture)
+    assert _error_mm(summed.goal_pose, goal) > 1000.0
+    assert _error_mm(verified.goal_pose, goal) <= 250.0
+    assert abs(math.degrees(verified.goal_pose[2]) - goal[2]) <= 10.0
+
+
+def test_where_the_summed_places_agree_the_keypoints_change_nothing(grid_model):
+    goal, picture = _goal("scenario1-goal")
+    places = []
+    for verify in (False, True):
+        navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), verify_goal=verify)
+        navigator.set_goal_picture(picture)
+        places.append(navigator._hypotheses)
+    assert _error_mm(places[0][0], goal) <= 100.0
+    assert len(places[0]) == len(places[1])
+    assert all(np.allclose(a, b) for a, b in zip(*places))
+
+
+def test_training_pictures_that_cannot_be_read_leave_the_goal_to_the_summed_matches(grid_model, tmp_path):
+    """A model whose dataset folder is gone (moved, another machine) still places goals, as before."""
+    missing = [str(tmp_path / "gone" / f"{i}.png") for i in range(len(grid_model.pictures))]
+    model = dataclasses.replace(grid_model, pictures=missing)
+    goal, picture = _goal("scenario3-goal")
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0))
+    assert navigator.pictures.verified_place(navigator.describe(picture), picture, navigator.place_sigma) is None
+    unverified = PoseNavigator(grid_model, rng=np.random.default_rng(0), verify_goal=False)
+    navigator.set_goal_picture(picture)
+    unverified.set_goal_picture(picture)
+    assert np.allclose(navigator.goal_pose, unverified.goal_pose)
+
+
+def test_a_pictures_keypoints_are_read_once_per_file(tmp_path):
+    path = tmp_path / "a.png"
+    cv2.imwrite(str(path), Renderer(TRAINING, 320, 240, seed=5).render((2000.0, 500.0, 90.0)))
+    features = LocalFeatures()
+    first = PictureKeypoints([str(path)], features)(0)
+    second = PictureKeypoints([str(path)], features)(0)
+    assert first is second and len(first) > 100
+    path.write_bytes(b"not a picture")
+    assert PictureKeypoints([str(path)], features)(0) is None
