@@ -63,7 +63,9 @@ def test_one_homography_explains_many_keypoints_of_a_turned_view_and_few_of_a_vi
     features = LocalFeatures()
     renderer = Renderer(TRAINING, 320, 240, seed=5)
     here = features.describe(renderer.render((3500.0, 3000.0, 0.0)))
-    turned = features.inliers(here, features.describe(renderer.render((3500.0, 3000.0, 12.0))))
+    turned_view = features.describe(renderer.render((3500.0, 3000.0, 12.0)))
+    turned = features.inliers(here, turned_view)
+    assert features.inliers(here, turned_view) == turned  # the homography's sampling is seeded
     elsewhere = features.inliers(here, features.describe(renderer.render((1000.0, 1000.0, 180.0))))
     assert turned >= 60
     assert elsewhere < 20  # PictureMatcher.least_inliers
