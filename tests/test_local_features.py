@@ -121,3 +121,29 @@ def test_a_pictures_keypoints_are_read_once_per_file(tmp_path):
     assert first is second and len(first) > 100
     path.write_bytes(b"not a picture")
     assert PictureKeypoints([str(path)], features)(0) is None
+
+
+@pytest.mark.parametrize("verify_stop_mm, stops", [(750.0, False), (0.0, True)])
+def test_a_stop_at_a_look_alike_is_refuted_by_the_keypoints(grid_model, verify_stop_mm, stops):
+    """The belief stands at the goal place and the picture passes the goal check
+    (made loose here, as a look-alike passes it), but the robot stands 1.5 m
+    away: its keypoints place it there, so it does not stop, and half its
+    particles are drawn there afresh."""
+    goal, elsewhere = (3500.0, 3000.0, 0.0), (2000.0, 3000.0, 0.0)
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), goal_match=100.0, resetting=0.0,
+                              verify_stop_mm=verify_stop_mm)
+    navigator.set_goal_picture(Renderer(TRAINING, 320, 240, seed=9).render(goal))
+    navigator.observe_true_pose(navigator.goal_pose)
+    navigator.observe(Renderer(TRAINING, 320, 240, seed=11).render(elsewhere))
+    assert navigator.at_goal is stops
+    moved = np.hypot(navigator.filter.poses[:, 0] - elsewhere[0], navigator.filter.poses[:, 1] - elsewhere[1]) < 500
+    assert (moved.mean() == 0.0) if stops else (0.3 <= moved.mean() <= 0.5)
+
+
+def test_a_stop_where_the_keypoints_agree_stands(grid_model):
+    goal = (3500.0, 3000.0, 0.0)
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0))
+    navigator.set_goal_picture(Renderer(TRAINING, 320, 240, seed=9).render(goal))
+    navigator.observe_true_pose(navigator.goal_pose)
+    navigator.observe(Renderer(TRAINING, 320, 240, seed=11).render((3480.0, 3020.0, 4.0)))
+    assert navigator.at_goal

@@ -17,15 +17,15 @@ Burgard & Thrun 1999) on the map's pictures: particles are poses in the map
 frame; the odometry between two pictures (or, without odometry, the reported
 action's typical motion) moves them with noise; each picture's nearest training
 appearances weigh them by how close they lie to where those pictures were taken.
-A look-alike elsewhere wins nothing unless the odometry agrees, and a few
-particles are drawn afresh from the matches at every step so that a wrong belief
-recovers (sensor resetting, Lenser & Veloso 2000).
+A look-alike elsewhere wins nothing unless the odometry agrees, and a few particles
+are drawn afresh from the matches at every step so that a wrong belief recovers
+(sensor resetting, Lenser & Veloso 2000); about to stop, the picture's keypoints
+must agree.
 
 Planning is value iteration over a fine lattice of poses (``pose_planner``); the
-action is the believed pose's best (or, with ``qmdp``, the best over every
-particle's action values weighed by the particle), epsilon-greedily. A move that
-ended blocked is learned at once: that lattice pose's action leads nowhere, and
-the plan is solved again.
+action is the believed pose's best (with ``qmdp``: over the particles' action
+values, weighed), epsilon-greedily. A move that ended blocked is learned at once:
+that lattice pose's action leads nowhere, and the plan is solved again.
 
 The goal comes as a picture; one picture may stand for several places (a wall
 seen from close by looks alike all along it), so the navigator keeps a short
@@ -46,6 +46,7 @@ from brain.learning.errors import LearningError
 from brain.learning.picture_matcher import PictureMatcher
 from brain.learning.policy import choose_action
 from brain.learning.pose_belief import ParticleFilter, bump_likelihood, match_likelihood, motion_sigma
+from brain.learning.pose_belief import near as poses_near
 from brain.learning.pose_graph import compose, relative
 from brain.learning.pose_model import PoseModel
 from brain.learning.pose_planner import FreeSpace, LatticePlanner, lattice_for
@@ -93,9 +94,9 @@ class PoseNavigator:
     ``localize_sigma``, ``localize_rows`` and ``compass_rows`` (its ``row_weight``):
     see ``PictureMatcher``; ``home_zoom``, ``home_moves`` (``_goal_ahead``), ``strict_goal``
     (``_picture_matches_goal``); ``verify_goal``: place a goal picture by its keypoints too
-    (``PictureMatcher.verified_place``); ``qmdp``: choose on the whole belief, not the believed
-    pose; ``learn``: bumps block the plan (when the belief holds ``learn_confidence``
-    near its pose); the rest as in ``Navigator``.
+    (``PictureMatcher.verified_place``), and check a stop so (``verify_stop_mm``:
+    ``_refute_arrival``); ``qmdp``: choose on the whole belief; ``learn``: bumps block the
+    plan (when the belief holds ``learn_confidence`` near its pose); the rest as in ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -110,39 +111,33 @@ class PoseNavigator:
                  compass_sigma: float = 0.05, goal_compass: float = 0.5, close_compass: float = 0.35,
                  close_arrive_mm: float = 500.0, search_by_compass: bool = True, localize_sigma: float = 0.1,
                  compass_rows: float = 0.5, localize_rows: bool = False, home_zoom: float = 1.1,
-                 home_moves: int = 2, strict_goal: float = 0.4, verify_goal: bool = True) -> None:
+                 home_moves: int = 2, strict_goal: float = 0.4, verify_goal: bool = True,
+                 verify_stop_mm: float = 750.0) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
             raise LearningError(f"epsilon must lie in [0, 1], got {epsilon}")
         if not model.selectable_actions:
             raise LearningError("the model has no action the robot may choose")
-        self.model = model
-        self.epsilon = float(epsilon)
-        self.planner = planner
+        self.model, self.epsilon, self.planner = model, float(epsilon), planner
         self.rng = rng if rng is not None else np.random.default_rng()
         self.filter = ParticleFilter(int(particles), self.rng)
         self.place_sigma = np.array([place_sigma_mm, math.radians(place_sigma_deg)])
-        self.motion_fraction = float(motion_fraction)
+        self.motion_fraction, self.resetting = float(motion_fraction), float(resetting)
         self.motion_floor = np.array([motion_floor_mm, math.radians(motion_floor_deg)])
-        self.resetting = float(resetting)
         self.arrive_pose = np.array([arrive_mm, math.radians(arrive_deg)])
         self.arrive_picture = np.array([picture_arrive_mm, math.radians(picture_arrive_deg)])
         self.arrive = self.arrive_pose
-        self.arrive_confidence = float(arrive_confidence)
-        self.goal_match = goal_match
+        self.arrive_confidence, self.goal_match = float(arrive_confidence), goal_match
         self.goal_hypotheses = int(goal_hypotheses)
         self._hypotheses: list[np.ndarray] = []
-        self._hypothesis = 0
-        self._misses = 0
-        self.qmdp = bool(qmdp)
-        self.learn = learn
-        self.goal_compass = float(goal_compass)
-        self.close_compass = float(close_compass)
+        self._hypothesis, self._misses = 0, 0
+        self.qmdp, self.learn, self.learn_confidence = bool(qmdp), learn, float(learn_confidence)
+        self.goal_compass, self.close_compass = float(goal_compass), float(close_compass)
         self.close_arrive_mm = float(close_arrive_mm)
-        self.learn_confidence = float(learn_confidence)
         self.home_zoom, self.home_moves, self.strict_goal = float(home_zoom), int(home_moves), float(strict_goal)
         self._homed, self._homing, self._strict = 0, False, False  # homing moves made, one due; a strict goal
+        self.verify_stop_mm, self._refuted = float(verify_stop_mm) if verify_goal else 0.0, False
         self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness,
                                        bool(search_by_compass), localize_sigma, compass_rows, localize_rows,
                                        verify_goal)
@@ -240,7 +235,11 @@ class PoseNavigator:
 
     # ------------------------------------------------------------------ observing
     def observe(self, image: np.ndarray, odom_pose=None) -> PoseEstimate:
-        return self.observe_features(self.describe(image), odom_pose)
+        """``observe_features`` of the picture; about to stop, its keypoints must place it
+        within ``verify_stop_mm`` of the goal place (``_refute_arrival``)."""
+        estimate = self.observe_features(self.describe(image), odom_pose)
+        self._refuted = self._refute_arrival(image)
+        return estimate
 
     def observe_features(self, appearance: np.ndarray, odom_pose=None) -> PoseEstimate:
         """One step of the filter on a picture's appearance and, if given, the
@@ -263,10 +262,8 @@ class PoseNavigator:
         if self.resetting > 0:
             share = self.resetting * float(weights.max())
             self.filter.replace(share, lambda n: self.filter.draw_from(poses, weights, n, *self.place_sigma))
-        self._last_odom = odom
-        self._pending_motion = np.zeros(3)
-        self._pending_blocked = False
-        self._bumped = None
+        self._last_odom, self._pending_motion, self._pending_blocked, self._bumped = odom, np.zeros(3), False, None
+        self._refuted = False
         pose = self.filter.estimate(*self.place_sigma)
         confidence = self.filter.mass_near(pose, 2 * self.place_sigma[0], math.radians(45.0))
         state = int(self.planner_model.states_of(pose[None])[0])
@@ -302,7 +299,7 @@ class PoseNavigator:
         other pictures, often lies a few hundred mm from where the goal picture was
         taken (measured: 25 of 80 runs gave up within 500 mm of the goal).
         Not while the goal picture says it was taken a step ahead (``_goal_ahead``)."""
-        return self._arrived() and not self._homing
+        return self._arrived() and not self._homing and not self._refuted
 
     def _arrived(self) -> bool:
         if self._estimate is None or self.goal_pose is None:
@@ -376,22 +373,27 @@ class PoseNavigator:
             return False
         return goal_ahead(self.pictures.zoom_to_goal(), self.home_zoom)
 
+    def _refute_arrival(self, image: np.ndarray) -> bool:
+        """About to stop, today's picture placed by its keypoints (``verified_place``) lies
+        farther than ``verify_stop_mm`` or 45 deg from the goal place: the belief was a look-alike's;
+        the robot goes on, half the particles drawn afresh around where the keypoints put it."""
+        if not self.verify_stop_mm or self.pictures.goal_weighted is None or not self.at_goal:
+            return False
+        place = self.pictures.verified_place(self.pictures.last_raw, image, self.place_sigma)
+        if place is None or poses_near(place[None], self.goal_pose, self.verify_stop_mm, math.radians(45.0)).any():
+            return False
+        self.filter.replace(0.5, lambda n: self.filter.draw_from(place[None], np.ones(1), n, *self.place_sigma))
+        return True
+
     def _belief_q_row(self) -> np.ndarray:
         """The action values of the believed pose or, with ``qmdp``, the
         particles' action values weighed by the particles."""
         self._require_goal()
-        if not self.qmdp:
-            state = self._estimate.state
-            if state < 0:
-                return np.full(len(self.model.actions), -np.inf)
-            return self.planner_model.q(np.array([state]))[0]
-        states = self.planner_model.states_of(self.filter.poses)
-        known = states >= 0
-        if not known.any():
+        if self.qmdp:
+            return self.planner_model.belief_q(self.filter.poses, self.filter.weights)
+        if self._estimate.state < 0:
             return np.full(len(self.model.actions), -np.inf)
-        q = self.planner_model.q(states[known])
-        weights = self.filter.weights[known]
-        return weights @ np.where(np.isfinite(q), q, 0.0) / weights.sum() + np.where(self._selectable, 0.0, -np.inf)
+        return self.planner_model.q(np.array([self._estimate.state]))[0]
 
     def _require_goal(self) -> None:
         if self._goals is None:

@@ -161,6 +161,17 @@ class LatticePlanner:
         q = self.discount * self.values[self.successor[states]]
         return np.where(self.selectable[None, :], q, -np.inf)
 
+    def belief_q(self, poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """(A,) action values over a belief (particle poses and weights), each
+        particle's weighed by it (QMDP); -inf where no particle stands in free space."""
+        states = self.states_of(poses)
+        known = states >= 0
+        if not known.any():
+            return np.full(len(self.selectable), -np.inf)
+        q = self.q(states[known])
+        w = weights[known]
+        return w @ np.where(np.isfinite(q), q, 0.0) / w.sum() + np.where(self.selectable, 0.0, -np.inf)
+
     def block(self, state: int, action: int) -> None:
         """The action went nowhere from this lattice state: learn it and replan."""
         if self.successor[state, action] != state:
