@@ -232,3 +232,22 @@ def test_a_loop_closed_after_the_odometry_drifted_past_the_gate_bends_the_path_s
     assert trajectory_error(closed.poses, truth).rmse_mm < 0.1 * trajectory_error(never.poses, truth).rmse_mm
     aligned = compose(_alignment(closed.poses, truth), closed.poses)
     assert math.hypot(*(aligned[second_lap, :2] - truth[second_lap, :2])) < 150.0
+
+
+def test_the_belief_action_values_weigh_each_particles_plan_by_its_weight():
+    """QMDP: with the belief split over two lattice poses, every action's value
+    is the weighed mean of theirs; particles outside free space count for nothing."""
+    appearance = Appearance(seed=1)
+    model, _, _ = _model([wander(800, seed=9)], appearance)
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0), qmdp=True)
+    navigator.set_goal_pose(model.poses[400])
+    planner = navigator.planner_model
+    a, b = model.poses[10], model.poses[200]
+    outside = np.array([1e7, 1e7, 0.0])
+    q = planner.q(planner.states_of(np.stack([a, b])))
+    both = planner.belief_q(np.stack([a, b, outside]), np.array([0.75, 0.25, 0.5]))
+    finite = np.isfinite(q).all(axis=0)
+    assert finite.any() and not np.allclose(q[0, finite], q[1, finite])
+    assert np.allclose(both[finite], 0.75 * q[0, finite] + 0.25 * q[1, finite])
+    assert np.all(np.isneginf(both[~planner.selectable]))
+    assert np.all(np.isneginf(planner.belief_q(outside[None], np.ones(1))))
