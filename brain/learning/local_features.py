@@ -13,11 +13,14 @@ far ones). So the count of keypoint matches one homography explains, fitted by
 RANSAC, tells the training picture taken where the goal picture was: there,
 the best of about 50 candidates lay 125 mm from the truth.
 
+The same check guards a stop: a picture the keypoints place far from the goal
+place is a look-alike's (``PoseNavigator._refute_arrival``).
+
 ORB keypoints (OpenCV) on the histogram-equalized grey picture, Lowe's ratio
 test, ``cv2.findHomography`` by OpenCV's USAC (its seeded RANSAC: 2 ms a pair
-where the classic ``cv2.RANSAC`` took 40 ms on pairs with few true matches). Training pictures are read from their files, once
-per process and file (``PictureKeypoints``); a file that cannot be read is no
-candidate.
+where the classic ``cv2.RANSAC`` took 40 ms on pairs with few true matches).
+Training pictures are read from their files, once per process and file
+(``PictureKeypoints``); a file that cannot be read is no candidate.
 """
 
 from __future__ import annotations

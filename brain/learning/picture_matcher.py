@@ -170,19 +170,21 @@ class PictureMatcher:
         ``least_inliers`` (its files unreadable, say)."""
         if self._keypoints is None:
             return None
-        candidates = self._goal_candidates(np.asarray(appearance, dtype=np.float32), shortlist)
+        candidates = self._keypoint_candidates(np.asarray(appearance, dtype=np.float32), shortlist)
         inliers = self._keypoints.inliers(self.local_features.describe(picture), candidates)
         order = np.argsort(-inliers, kind="stable")
         inliers, candidates = inliers[order], candidates[order]
         enough = inliers >= self.least_inliers
         if not enough.any():
             return None
-        return best_matches_place(self.turned(appearance, candidates[enough]), inliers[enough].astype(np.float64), sigma)
+        poses = self.turned(appearance, candidates[enough])
+        return best_matches_place(poses, inliers[enough].astype(np.float64), sigma)
 
-    def _goal_candidates(self, appearance: np.ndarray, count: int) -> np.ndarray:
+    def _keypoint_candidates(self, appearance: np.ndarray, count: int) -> np.ndarray:
         lists = []
         if self.use_compass:
-            lists += [np.argsort(self._compare(appearance, None, rows)[0], kind="stable")[:count] for rows in (True, False)]
+            lists += [np.argsort(self._compare(appearance, None, rows)[0], kind="stable")[:count]
+                      for rows in (True, False)]
         if self._goal_weighted is None:
             self._goal_weighted = weighted_appearances(self.model.appearances, self.model, self.goal_sharpness)
         sharp, _ = nearest(weighted_appearances(appearance[None], self.model, self.goal_sharpness),
