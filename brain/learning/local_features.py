@@ -92,7 +92,7 @@ class PictureKeypoints:
     navigator is not read again): ``None`` for a file that cannot be read."""
 
     _kept: dict[tuple, Keypoints | None] = {}
-    _most_kept = 20_000  # pictures; beyond, the oldest are read again when asked for
+    _most_kept = 4_000  # pictures (about 20 kB each); beyond, the oldest are read again when asked for
 
     def __init__(self, files: Sequence[str], features: LocalFeatures) -> None:
         self.files = list(files)
