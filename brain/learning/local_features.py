@@ -58,7 +58,7 @@ class LocalFeatures:
         self.keypoints = int(keypoints)
         self.ratio = float(ratio)
         self.pixel_error = float(pixel_error)
-        self._orb = cv2.ORB_create(int(keypoints))
+        self._orb = cv2.ORB_create(self.keypoints)
         self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
 
     def describe(self, image: np.ndarray) -> Keypoints:

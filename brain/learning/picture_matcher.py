@@ -102,10 +102,7 @@ class PictureMatcher:
         if sharpen:
             # One picture alone (a goal): trust its best matches more, PHOG above all
             # (measured: the right place first 70 % of the time against 60 %).
-            if self._goal_weighted is None:
-                self._goal_weighted = weighted_appearances(self.model.appearances, self.model, self.goal_sharpness)
-            found, distances = nearest(weighted_appearances(appearance[None], self.model, self.goal_sharpness),
-                                       self._goal_weighted, count or self.matches)
+            found, distances = self._sharpened_nearest(appearance, count or self.matches)
             d = distances[0].astype(np.float64)
             weights = np.exp(-0.5 * (d ** 2 - d.min() ** 2)) + 1e-12
             return self.turned(appearance, found[0]), weights, float(d[0])
@@ -185,13 +182,17 @@ class PictureMatcher:
         if self.use_compass:
             lists += [np.argsort(self._compare(appearance, None, rows)[0], kind="stable")[:count]
                       for rows in (True, False)]
-        if self._goal_weighted is None:
-            self._goal_weighted = weighted_appearances(self.model.appearances, self.model, self.goal_sharpness)
-        sharp, _ = nearest(weighted_appearances(appearance[None], self.model, self.goal_sharpness),
-                           self._goal_weighted, count)
+        sharp, _ = self._sharpened_nearest(appearance, count)
         plain, _ = nearest(weighted_appearances(appearance[None], self.model), self._weighted, count,
                            reference_sq=self._weighted_sq)
         return np.unique(np.concatenate(lists + [sharp[0], plain[0]]).astype(np.int64))
+
+    def _sharpened_nearest(self, appearance: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """``nearest`` with PHOG trusted ``goal_sharpness`` times more, for one picture alone."""
+        if self._goal_weighted is None:
+            self._goal_weighted = weighted_appearances(self.model.appearances, self.model, self.goal_sharpness)
+        return nearest(weighted_appearances(appearance[None], self.model, self.goal_sharpness),
+                       self._goal_weighted, count)
 
     def set_goal(self, appearance: np.ndarray | None) -> None:
         """The goal picture's appearance, as described, to compare searched pictures with (None: none)."""
