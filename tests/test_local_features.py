@@ -99,13 +99,16 @@ def test_where_the_summed_places_agree_the_keypoints_change_nothing(grid_model):
     assert all(np.allclose(a, b) for a, b in zip(*places))
 
 
-def test_training_pictures_that_cannot_be_read_leave_the_goal_to_the_summed_matches(grid_model, tmp_path):
-    """A model whose dataset folder is gone (moved, another machine) still places goals, as before."""
+def test_training_pictures_that_cannot_be_read_leave_the_goal_to_the_summed_matches(grid_model, tmp_path, caplog):
+    """A model whose dataset folder is gone (moved, another machine) still places goals, as before,
+    and says so once, naming a picture it could not read."""
     missing = [str(tmp_path / "gone" / f"{i}.png") for i in range(len(grid_model.pictures))]
     model = dataclasses.replace(grid_model, pictures=missing)
     goal, picture = _goal("scenario3-goal")
     navigator = PoseNavigator(model, rng=np.random.default_rng(0))
-    assert navigator.pictures.verified_place(navigator.describe(picture), picture, navigator.place_sigma) is None
+    with caplog.at_level("WARNING", logger="brain.learning.local_features"):
+        assert navigator.pictures.verified_place(navigator.describe(picture), picture, navigator.place_sigma) is None
+    assert len(caplog.records) == 1 and str(tmp_path / "gone") in caplog.records[0].getMessage()
     unverified = PoseNavigator(grid_model, rng=np.random.default_rng(0), verify_goal=False)
     navigator.set_goal_picture(picture)
     unverified.set_goal_picture(picture)
@@ -147,3 +150,65 @@ def test_a_stop_where_the_keypoints_agree_stands(grid_model):
     navigator.observe_true_pose(navigator.goal_pose)
     navigator.observe(Renderer(TRAINING, 320, 240, seed=11).render((3480.0, 3020.0, 4.0)))
     assert navigator.at_goal
+
+
+def _counting_verifications(navigator) -> list:
+    calls, verify = [], navigator.pictures.verified_place
+    navigator.pictures.verified_place = lambda *args, **kw: calls.append(1) or verify(*args, **kw)
+    return calls
+
+
+@pytest.mark.parametrize("keypoint_compass", [0.35, 0.0])
+def test_a_picture_the_compass_misplaces_is_localized_by_its_keypoints(grid_model, keypoint_compass):
+    """Another day's picture at scenario 3's goal, the robot's first: the compass
+    agrees poorly with every training strip (above 0.35) and its matches lie
+    nearly 2 m off; the verified place joins them and holds half the weight."""
+    goal, picture = _goal("scenario3-goal")
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), keypoint_compass=keypoint_compass)
+    calls = _counting_verifications(navigator)
+    estimate = navigator.observe(picture)
+    assert navigator.pictures.last_compass > 0.35
+    if keypoint_compass:
+        assert _error_mm(estimate.pose, goal) <= 250.0
+        assert _error_mm(navigator.pictures.last_verified_place(picture), goal) <= 250.0
+        assert len(calls) == 1  # the stop check would ask again: it is not computed twice
+    else:
+        assert _error_mm(estimate.pose, goal) > 1000.0
+        assert not calls
+
+
+def test_a_picture_the_compass_is_sure_of_is_not_verified(grid_model):
+    goal, picture = _goal("scenario1-goal")
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), keypoint_compass=0.35)
+    calls = _counting_verifications(navigator)
+    estimate = navigator.observe(picture)
+    assert navigator.pictures.last_compass < 0.35
+    assert not calls
+    assert _error_mm(estimate.pose, goal) <= 100.0
+
+
+def test_a_verified_place_among_the_matches_keeps_the_filters_size(grid_model):
+    """The verified place weighs more than any compass match; drawing afresh from the matches stays a share."""
+    _, picture = _goal("scenario3-goal")
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), keypoint_compass=0.35, resetting=0.5)
+    for _ in range(3):
+        navigator.observe(picture)
+        navigator.report("left")
+    assert len(navigator.filter.poses) == navigator.filter.count
+
+
+@pytest.mark.parametrize("keypoint_arrive_mm, arrives", [(350.0, True), (0.0, False)])
+def test_at_the_goal_with_the_view_half_hidden_the_keypoints_say_arrived(grid_model, keypoint_arrive_mm, arrives):
+    """Someone close in front of the camera hides 40% of another day's view at
+    scenario 3's goal: the compass no longer matches the goal picture (about 1.0
+    against 0.5), but the keypoints of what stays in view place it at the goal."""
+    goal, picture = _goal("scenario3-goal")
+    today = Renderer(ANOTHER_DAY, 320, 240, seed=11).render(goal).copy()
+    today[:, :128] = (60, 70, 90)
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), keypoint_compass=0.35,
+                              keypoint_arrive_mm=keypoint_arrive_mm)
+    navigator.set_goal_picture(picture)
+    navigator.observe_true_pose(navigator.goal_pose)
+    navigator.observe(today)
+    assert navigator.pictures.compass_to_goal(zoomed=True) > 0.5
+    assert navigator.at_goal is arrives

@@ -178,6 +178,29 @@ def test_a_bump_blocks_that_action_in_the_plan_at_once():
     assert navigator.planner_model.successor[state, move] == state
 
 
+@pytest.mark.parametrize("reopen_after", [0, 3])
+def test_a_blocked_way_opens_again_after_reopen_after_actions(reopen_after):
+    """Someone walking by blocks a way for a moment: with ``reopen_after`` the plan
+    tries it again that many actions later; with 0 it stays blocked."""
+    appearance = Appearance(seed=1)
+    model, _, _ = _model([wander(800, seed=9)], appearance)
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0, reopen_after=reopen_after)
+    navigator.set_goal_pose(model.poses[400])
+    navigator.observe_features(model.appearances[10])
+    state, move = navigator.localization.state, ACTIONS.index("move")
+    before = navigator.planner_model.successor[state, move]
+    values = navigator.values
+    navigator.report("move", "obstacle")
+    for _ in range(2):
+        navigator.report("left")
+    assert navigator.planner_model.successor[state, move] == state
+    navigator.report("left")
+    reopened = bool(navigator.planner_model.successor[state, move] == before)
+    assert reopened is (reopen_after == 3)
+    if reopened:
+        assert np.allclose(navigator.values, values)  # the plan solved again
+
+
 def _alignment(estimated, truth):
     from brain.learning.map_quality import align_rigid
 

@@ -25,6 +25,7 @@ Training pictures are read from their files, once per process and file
 
 from __future__ import annotations
 
+import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +34,7 @@ from typing import Sequence
 import cv2
 import numpy as np
 
+log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class Keypoints:
@@ -92,6 +94,7 @@ class PictureKeypoints:
     navigator is not read again): ``None`` for a file that cannot be read."""
 
     _kept: dict[tuple, Keypoints | None] = {}
+    _warned: set[str] = set()  # folders whose unreadable pictures were reported (once per process)
     _most_kept = 4_000  # pictures (about 20 kB each); beyond, the oldest are read again when asked for
 
     def __init__(self, files: Sequence[str], features: LocalFeatures) -> None:
@@ -103,14 +106,21 @@ class PictureKeypoints:
         try:
             stat = path.stat()
         except OSError:
-            return None
+            return self._unreadable(path)
         key = (os.fspath(path), stat.st_mtime_ns, stat.st_size, self.features.keypoints)
         if key not in self._kept:
             image = cv2.imread(os.fspath(path), cv2.IMREAD_GRAYSCALE)
             if len(self._kept) >= self._most_kept:
                 self._kept.pop(next(iter(self._kept)))
             self._kept[key] = None if image is None else self.features.describe(image)
-        return self._kept[key]
+        return self._kept[key] if self._kept[key] is not None else self._unreadable(path)
+
+    def _unreadable(self, path: Path) -> None:
+        if os.fspath(path.parent) not in self._warned:
+            self._warned.add(os.fspath(path.parent))
+            log.warning("%s: cannot read this training picture; the keypoints place and check pictures without it "
+                        "(was the dataset moved? process it again where it lies)", path)
+        return None
 
     def inliers(self, picture: Keypoints, indices: np.ndarray) -> np.ndarray:
         """The homography inliers ``picture`` shares with each picture ``indices`` (0: unreadable)."""

@@ -53,12 +53,19 @@ class PictureMatcher:
     62 and 35, with twice the false stops on the same day. Today's pictures
     are compared with the goal picture, taken in today's light, by the whole
     strip.
+
+    ``verify_goal``: keypoints (``verified_place``) place goal pictures and, with
+    ``keypoint_compass`` above 0, the pictures ``find`` searches whose best compass
+    distance exceeds it (``_with_verified_place``: the verified place joins the
+    matches with ``keypoint_share`` of their weight, spread by ``place_sigma``
+    (mm, rad)).
     """
 
     def __init__(self, model: PoseModel, matches: int = 24, use_compass: bool = True,
                  compass_sigma: float = 0.05, goal_sharpness: float = 4.0, search_by_compass: bool = False,
                  localize_sigma: float = 0.05, row_weight: float = 0.0, localize_rows: bool = False,
-                 verify_goal: bool = True) -> None:
+                 verify_goal: bool = True, keypoint_compass: float = 0.0, keypoint_share: float = 0.5,
+                 place_sigma: tuple[float, float] = (250.0, 0.26)) -> None:
         self.model = model
         self.matches = int(matches)
         self.use_compass = bool(use_compass) and model.appearance.strip_length > 0
@@ -83,13 +90,22 @@ class PictureMatcher:
         self.local_features = LocalFeatures() if verify_goal else None
         self._keypoints = PictureKeypoints(model.pictures, self.local_features) if verify_goal else None
         self.least_inliers = 20  # keypoint matches one homography explains, for a verified goal place
+        self.keypoint_compass = float(keypoint_compass) if verify_goal else 0.0
+        self.keypoint_share = float(keypoint_share)
+        self.place_sigma = np.asarray(place_sigma, dtype=np.float64)  # (mm, rad) for a verified place in ``find``
+        self.last_compass: float | None = None  # the last searched picture's best compass distance
+        self._last_verified: np.ndarray | None = None  # its verified place, once computed
+        self._verified_last = False
         self._weighted = weighted_appearances(model.appearances, model)
         self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
 
     def find(self, appearance: np.ndarray, count: int | None = None, sharpen: bool = False,
-             near: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+             near: np.ndarray | None = None, picture: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
         """Poses of the nearest training appearances, their weights, the best
-        distance. ``near``: poses (N, 3) the robot may stand at (the particles);
+        distance. ``picture``: the picture itself; when its best compass distance
+        exceeds ``keypoint_compass`` (0: never), its verified place joins the matches
+        with ``keypoint_share`` of their weight (``_with_verified_place``).
+        ``near``: poses (N, 3) the robot may stand at (the particles);
         with more training pictures than ``compass_budget``, the compass then
         compares only those taken within a cell of them and the
         ``global_candidates`` nearest by PHOG and thumbnail (a way back from a
@@ -110,6 +126,8 @@ class PictureMatcher:
         self.last_weighted = weighted[0]
         self.last_raw = appearance
         self._compass_to_goal = self._zoom_to_goal = None
+        self.last_compass = self._last_verified = None
+        self._verified_last = False
         count = count or self.matches
         pruned = (self.search_by_compass and near is not None and len(near) > 0
                   and len(self.model.poses) > self.compass_budget)
@@ -122,7 +140,10 @@ class PictureMatcher:
                 local = self._places.near(near)
                 if len(local) + self.global_candidates < len(self.model.poses):
                     among = np.union1d(local, found[0][:self.global_candidates])
-            poses, weights, _ = self.compass_matches(appearance, count, self.localize_sigma, among, self.localize_rows)
+            poses, weights, self.last_compass = self.compass_matches(appearance, count, self.localize_sigma, among,
+                                                                     self.localize_rows)
+            if picture is not None and self.keypoint_compass and self.last_compass > self.keypoint_compass:
+                poses, weights = self._with_verified_place(appearance, picture, poses, weights)
             return poses, weights, float(d[0])
         weights = np.exp(-0.5 * (d ** 2 - 2.0)) + 1e-12
         return self.turned(appearance, found[0], self.localize_rows), weights, float(d[0])
@@ -176,6 +197,32 @@ class PictureMatcher:
             return None
         poses = self.turned(appearance, candidates[enough])
         return best_matches_place(poses, inliers[enough].astype(np.float64), sigma)
+
+    def _with_verified_place(self, appearance: np.ndarray, picture: np.ndarray, poses: np.ndarray,
+                             weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The matches and the picture's verified place, which holds ``keypoint_share``
+        of the weight. Why only when the compass is unsure: at random free poses of the
+        default arena (seed-1 map, 200 pictures each), the compass's first match was right
+        (500 mm, 45 deg) for 97% on the same day, the verified place for 96%; on another
+        day 48% against 69%, and there 163 of 200 best compass distances exceeded 0.35
+        against 10 of 200 on the same day. A verification costs 0.1-0.2 s."""
+        place = self.last_verified_place(picture)
+        if place is None:
+            return poses, weights
+        share = self.keypoint_share
+        return np.vstack([poses, place[None]]), np.append(weights, weights.sum() * share / (1.0 - share))
+
+    @property
+    def placed_by_keypoints(self) -> np.ndarray | None:
+        """The last searched picture's verified place if computed (``find``, ``last_verified_place``)."""
+        return self._last_verified
+
+    def last_verified_place(self, picture: np.ndarray) -> np.ndarray | None:
+        """``verified_place`` of the last searched picture (``picture`` itself), computed once."""
+        if not self._verified_last:
+            self._last_verified = self.verified_place(self.last_raw, picture, self.place_sigma)
+            self._verified_last = True
+        return self._last_verified
 
     def _keypoint_candidates(self, appearance: np.ndarray, count: int) -> np.ndarray:
         lists = []

@@ -7,10 +7,23 @@ from the generator the caller hands in, so a seeded run repeats exactly.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from brain.learning.pose_graph import compose, wrap
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """Where the robot believes it is: a map pose (x_mm, y_mm, theta_rad), the
+    belief's mass within a step and 45 deg of it (0..1), its lattice state (-1:
+    none known), and the appearance distance of the picture's best match."""
+
+    pose: tuple[float, float, float]
+    confidence: float
+    state: int
+    match_distance: float
 
 
 def near(poses: np.ndarray, pose: np.ndarray, radius_mm: float, radius_rad: float) -> np.ndarray:

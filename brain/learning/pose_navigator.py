@@ -16,11 +16,11 @@ Localization is appearance-based Monte Carlo localization (Dellaert, Fox,
 Burgard & Thrun 1999) on the map's pictures: particles are poses in the map
 frame; the odometry between two pictures (or, without odometry, the reported
 action's typical motion) moves them with noise; each picture's nearest training
-appearances weigh them by how close they lie to where those pictures were taken.
-A look-alike elsewhere wins nothing unless the odometry agrees, and a few particles
-are drawn afresh from the matches at every step so that a wrong belief recovers
-(sensor resetting, Lenser & Veloso 2000); about to stop, the picture's keypoints
-must agree.
+appearances weigh them by how close they lie to where those pictures were taken
+(and, when those agree poorly, where its keypoints place it). A look-alike elsewhere
+wins nothing unless the odometry agrees, and a few particles are drawn afresh from
+the matches at every step so that a wrong belief recovers (sensor resetting, Lenser
+& Veloso 2000); about to stop, the picture's keypoints must agree.
 
 Planning is value iteration over a fine lattice of poses (``pose_planner``); the
 action is the believed pose's best (with ``qmdp``: over the particles' action
@@ -45,7 +45,7 @@ import numpy as np
 from brain.learning.errors import LearningError
 from brain.learning.picture_matcher import PictureMatcher
 from brain.learning.policy import choose_action
-from brain.learning.pose_belief import ParticleFilter, bump_likelihood, match_likelihood, motion_sigma
+from brain.learning.pose_belief import ParticleFilter, PoseEstimate, bump_likelihood, match_likelihood, motion_sigma
 from brain.learning.pose_belief import near as poses_near
 from brain.learning.pose_graph import compose, relative
 from brain.learning.pose_model import PoseModel
@@ -54,18 +54,6 @@ from brain.learning.visual_homing import goal_ahead
 
 PLANNERS = ("value-iteration", "random")
 BLOCKED_OUTCOMES = ("stalled", "obstacle")
-
-
-@dataclass(frozen=True)
-class PoseEstimate:
-    """Where the robot believes it is: a map pose (x_mm, y_mm, theta_rad), the
-    belief's mass within a step and 45 deg of it (0..1), its lattice state (-1:
-    none known), and the appearance distance of the picture's best match."""
-
-    pose: tuple[float, float, float]
-    confidence: float
-    state: int
-    match_distance: float
 
 
 @dataclass(frozen=True)
@@ -94,9 +82,11 @@ class PoseNavigator:
     ``localize_sigma``, ``localize_rows`` and ``compass_rows`` (its ``row_weight``):
     see ``PictureMatcher``; ``home_zoom``, ``home_moves`` (``_goal_ahead``), ``strict_goal``
     (``_picture_matches_goal``); ``verify_goal``: place a goal picture by its keypoints too
-    (``PictureMatcher.verified_place``), and check a stop so (``verify_stop_mm``:
-    ``_refute_arrival``); ``qmdp``: choose on the whole belief; ``learn``: bumps block the
-    plan (when the belief holds ``learn_confidence`` near its pose); the rest as in ``Navigator``.
+    (``PictureMatcher.verified_place``), and check a stop so (``verify_stop_mm``: ``_refute_arrival``),
+    and localize so (``keypoint_compass``, ``keypoint_share``: ``PictureMatcher.find``), and judge an
+    arrival so (``keypoint_arrive_mm``: ``_keypoints_place_at_goal``); ``qmdp``: choose
+    on the whole belief; ``learn``: bumps block the plan (when the belief holds ``learn_confidence``
+    near its pose; for ``reopen_after`` actions: ``LatticePlanner``); the rest as in ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -112,7 +102,8 @@ class PoseNavigator:
                  close_arrive_mm: float = 500.0, search_by_compass: bool = True, localize_sigma: float = 0.1,
                  compass_rows: float = 0.5, localize_rows: bool = False, home_zoom: float = 1.1,
                  home_moves: int = 2, strict_goal: float = 0.4, verify_goal: bool = True,
-                 verify_stop_mm: float = 750.0) -> None:
+                 verify_stop_mm: float = 750.0, keypoint_compass: float = 0.0, keypoint_share: float = 0.5,
+                 reopen_after: int = 0, keypoint_arrive_mm: float = 0.0) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -130,22 +121,22 @@ class PoseNavigator:
         self.arrive = self.arrive_pose
         self.arrive_confidence, self.goal_match = float(arrive_confidence), goal_match
         self.goal_hypotheses = int(goal_hypotheses)
-        self._hypotheses: list[np.ndarray] = []
-        self._hypothesis, self._misses = 0, 0
+        self._hypotheses, self._hypothesis, self._misses = [], 0, 0  # goal places, the one aimed at, its misses
         self.qmdp, self.learn, self.learn_confidence = bool(qmdp), learn, float(learn_confidence)
         self.goal_compass, self.close_compass = float(goal_compass), float(close_compass)
         self.close_arrive_mm = float(close_arrive_mm)
         self.home_zoom, self.home_moves, self.strict_goal = float(home_zoom), int(home_moves), float(strict_goal)
         self._homed, self._homing, self._strict = 0, False, False  # homing moves made, one due; a strict goal
         self.verify_stop_mm, self._refuted = float(verify_stop_mm) if verify_goal else 0.0, False
+        self.keypoint_arrive_mm = float(keypoint_arrive_mm)
         self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness,
                                        bool(search_by_compass), localize_sigma, compass_rows, localize_rows,
-                                       verify_goal)
+                                       verify_goal, keypoint_compass, keypoint_share, self.place_sigma)
         self._selectable = np.array([a not in model.enforced_actions for a in model.actions])
         self._forward = model.forward_action
         cell_mm, headings = lattice_for(model.motions)
         self.planner_model = LatticePlanner(FreeSpace(model.poses, [model.paths()], cell_mm), model.motions,
-                                            self._selectable, headings, discount, goal_value)
+                                            self._selectable, headings, discount, goal_value, int(reopen_after))
         self.goal_pose: np.ndarray | None = None
         self._goals: np.ndarray | None = None
         self._estimate: PoseEstimate | None = None
@@ -220,6 +211,8 @@ class PoseNavigator:
         step short: ``visual_homing``)."""
         if not self._strict and self.pictures.searched_distance_to_goal() <= self.goal_match:
             return True
+        if self.keypoint_arrive_mm and self._keypoints_place_at_goal():
+            return True
         compass_on = self.pictures.use_compass and self.goal_compass
         return bool(compass_on) and self.pictures.compass_to_goal(zoomed=self._strict) <= self.goal_compass
 
@@ -237,22 +230,22 @@ class PoseNavigator:
     def observe(self, image: np.ndarray, odom_pose=None) -> PoseEstimate:
         """``observe_features`` of the picture; about to stop, its keypoints must place it
         within ``verify_stop_mm`` of the goal place (``_refute_arrival``)."""
-        estimate = self.observe_features(self.describe(image), odom_pose)
+        estimate = self.observe_features(self.describe(image), odom_pose, image)
         self._refuted = self._refute_arrival(image)
         return estimate
 
-    def observe_features(self, appearance: np.ndarray, odom_pose=None) -> PoseEstimate:
-        """One step of the filter on a picture's appearance and, if given, the
-        odometry pose (x_mm, y_mm, theta_deg) at the picture."""
+    def observe_features(self, appearance: np.ndarray, odom_pose=None, picture=None) -> PoseEstimate:
+        """A filter step on a picture's appearance (``picture``: for keypoints) and odometry (x_mm, y_mm, theta_deg)."""
         odom = None if odom_pose is None else np.array([odom_pose[0], odom_pose[1], math.radians(odom_pose[2])])
         if not self.filter.empty:
             if odom is not None and self._last_odom is not None:
                 motion = relative(self._last_odom, odom)
             else:
                 motion = self._pending_motion
-            blocked = self._pending_blocked
-            self.filter.move(motion, motion_sigma(motion, self.motion_floor, self.motion_fraction, blocked))
-        poses, weights, best = self.pictures.find(appearance, near=None if self.filter.empty else self.filter.poses)
+            self.filter.move(motion, motion_sigma(motion, self.motion_floor, self.motion_fraction,
+                                                  self._pending_blocked))
+        poses, weights, best = self.pictures.find(appearance, near=None if self.filter.empty else self.filter.poses,
+                                                  picture=picture)
         if self.filter.empty:
             self.filter.reset(poses, weights, self.place_sigma[0], self.place_sigma[1])
         elif self._bumped is not None:
@@ -260,7 +253,7 @@ class PoseNavigator:
         self.filter.weigh(match_likelihood(self.filter.poses, poses, weights, self.place_sigma))
         self.filter.resample_if_needed()
         if self.resetting > 0:
-            share = self.resetting * float(weights.max())
+            share = self.resetting * min(1.0, float(weights.max()))  # a verified place weighs more than 1
             self.filter.replace(share, lambda n: self.filter.draw_from(poses, weights, n, *self.place_sigma))
         self._last_odom, self._pending_motion, self._pending_blocked, self._bumped = odom, np.zeros(3), False, None
         self._refuted = False
@@ -335,22 +328,19 @@ class PoseNavigator:
             raise LearningError("observe a picture before reporting an action")
         names = self.model.actions
         blocked = str(outcome) in BLOCKED_OUTCOMES
-        if action in names:
-            index = names.index(action)
-            motion = self.model.motions[index]
-            if np.all(np.isfinite(motion)) and not blocked:
-                self._pending_motion = compose(self._pending_motion, motion)
-            self._reported = index
-        else:
-            self._reported = None
-        self._pending_blocked = self._pending_blocked or blocked or action not in names
+        index = self._reported = names.index(action) if action in names else None
+        motion = None if index is None else self.model.motions[index]
+        if motion is not None and np.all(np.isfinite(motion)) and not blocked:
+            self._pending_motion = compose(self._pending_motion, motion)
+        self._pending_blocked = self._pending_blocked or blocked or index is None
         if blocked and self._homing:
             self._homed = self.home_moves  # the way to the goal picture's spot is not free from here
-        if blocked and action in names and math.hypot(*self.model.motions[names.index(action)][:2]) > 0:
-            self._bumped = np.nan_to_num(self.model.motions[names.index(action)])
-        if (blocked and self.learn and action in names and self._selectable[names.index(action)]
+        if blocked and motion is not None and math.hypot(*motion[:2]) > 0:
+            self._bumped = np.nan_to_num(motion)
+        if (blocked and self.learn and index is not None and self._selectable[index]
                 and self._estimate.state >= 0 and self._estimate.confidence >= self.learn_confidence):
-            self.planner_model.block(self._estimate.state, names.index(action))
+            self.planner_model.block(self._estimate.state, index)
+        self.planner_model.acted()
         self.last_outcome = str(outcome)
 
     def forget_position(self) -> None:
@@ -373,13 +363,21 @@ class PoseNavigator:
             return False
         return goal_ahead(self.pictures.zoom_to_goal(), self.home_zoom)
 
+    def _keypoints_place_at_goal(self) -> bool:
+        """The picture's keypoints, if ``find`` placed it by them, put it within ``keypoint_arrive_mm``
+        and ``arrive`` deg of the goal place: another day's people and light may change the
+        picture too much for the goal picture's compass, but not the keypoints of what stays."""
+        place = self.pictures.placed_by_keypoints
+        return place is not None and bool(poses_near(place[None], self.goal_pose, self.keypoint_arrive_mm,
+                                                     self.arrive[1]).any())
+
     def _refute_arrival(self, image: np.ndarray) -> bool:
         """About to stop, today's picture placed by its keypoints (``verified_place``) lies
         farther than ``verify_stop_mm`` or 45 deg from the goal place: the belief was a look-alike's;
         the robot goes on, half the particles drawn afresh around where the keypoints put it."""
         if not self.verify_stop_mm or self.pictures.goal_weighted is None or not self.at_goal:
             return False
-        place = self.pictures.verified_place(self.pictures.last_raw, image, self.place_sigma)
+        place = self.pictures.last_verified_place(image)
         if place is None or poses_near(place[None], self.goal_pose, self.verify_stop_mm, math.radians(45.0)).any():
             return False
         self.filter.replace(0.5, lambda n: self.filter.draw_from(place[None], np.ones(1), n, *self.place_sigma))

@@ -13,7 +13,11 @@ learned from the training data:
 * **Transitions.** An action from a lattice pose leads to the lattice pose its
   typical motion reaches, if the path stays in free space; otherwise nowhere (a
   self-loop: the way is blocked). A bump while driving blocks that pose's action
-  at once and the plan is solved again.
+  at once and the plan is solved again; ``reopen_after`` actions later the way
+  is open again (``acted``), since what blocked it may have been someone walking
+  by. Measured on the default arena's another day, where a person walks to and
+  fro across the way north from scenario 2's start: blocked for good, a run there
+  bumped into them 48 times in 100 actions and gave up with its belief right.
 
 Value iteration (thesis 2.1.3) on this deterministic model: goal poses keep the
 goal value, every other pose the discounted best successor. The action values of
@@ -82,7 +86,7 @@ class LatticePlanner:
     """Value iteration over (free cell, heading bin) for the actions' typical motions."""
 
     def __init__(self, free: FreeSpace, motions: np.ndarray, selectable: np.ndarray, headings: int = 16,
-                 discount: float = 0.95, goal_value: float = 100.0) -> None:
+                 discount: float = 0.95, goal_value: float = 100.0, reopen_after: int = 0) -> None:
         if headings < 1:
             raise LearningError("the planning lattice needs at least one heading")
         self.free = free
@@ -105,6 +109,9 @@ class LatticePlanner:
             self.successor[:, a] = self._reach(a)
         self.values = np.zeros(self.n_states)
         self._goals = np.zeros(0, dtype=np.int64)
+        self.reopen_after = int(reopen_after)  # actions a blocked way stays blocked (0: for good)
+        self._blocked: dict[tuple[int, int], tuple[int, int]] = {}  # (state, action): (successor, when)
+        self._actions = 0
 
     def states_of(self, poses: np.ndarray) -> np.ndarray:
         """Lattice state of each pose (N, 3); -1 outside free space."""
@@ -175,5 +182,17 @@ class LatticePlanner:
     def block(self, state: int, action: int) -> None:
         """The action went nowhere from this lattice state: learn it and replan."""
         if self.successor[state, action] != state:
+            self._blocked[(state, action)] = (int(self.successor[state, action]), self._actions)
             self.successor[state, action] = state
+            self.solve()
+
+    def acted(self) -> None:
+        """One more action done: a way blocked ``reopen_after`` actions before this one opens again."""
+        self._actions += 1
+        if not self.reopen_after:
+            return
+        due = [key for key, (_, when) in self._blocked.items() if self._actions - when > self.reopen_after]
+        for state, action in due:
+            self.successor[state, action] = self._blocked.pop((state, action))[0]
+        if due:
             self.solve()
