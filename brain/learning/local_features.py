@@ -36,6 +36,7 @@ import numpy as np
 
 log = logging.getLogger(__name__)
 
+
 @dataclass(frozen=True)
 class Keypoints:
     """A picture's keypoints: (N, 2) pixel positions and (N, 32) ORB descriptors."""
