@@ -193,6 +193,7 @@ def _navigate(config: BrainConfig, out: Path, steps: int, runs: int, methods: li
         "action_selection": config.navigation.action_selection,
         "repeat_unchanged": config.navigation.repeat_unchanged,
         "goal_tolerance": goal_tolerance,
+        "pose_options": dict(pose_options),
         "timings_s": timings,
         "totals": method_totals(results),
         "scoreboard": [dict(vars(row), label=METHOD_LABELS.get(row.method, row.method)) for row in rows],

@@ -48,6 +48,18 @@ class Keypoints:
         return len(self.points)
 
 
+@dataclass(frozen=True)
+class ViewChange:
+    """How the keypoints two pictures share move from the first to the second:
+    ``inliers`` (of one homography), the ``scale`` (above 1: they spread apart, as
+    when stepping towards them) and the sideways ``shift_px`` of the picture's
+    centre (positive: to the right)."""
+
+    inliers: int
+    scale: float
+    shift_px: float
+
+
 class LocalFeatures:
     """ORB keypoints of a picture and the homography inliers two pictures share.
 
@@ -74,19 +86,41 @@ class LocalFeatures:
 
     def inliers(self, a: Keypoints, b: Keypoints) -> int:
         """How many of ``a``'s keypoint matches in ``b`` one homography explains (0: too few to tell)."""
+        shared = self._shared(a, b)
+        return 0 if shared is None else len(shared[0])
+
+    def view_change(self, a: Keypoints, b: Keypoints, width_px: int, height_px: int) -> ViewChange | None:
+        """How the keypoints ``a`` and ``b`` share (``inliers``) move from picture ``a`` to ``b``
+        (both ``width_px`` x ``height_px``): the scale and the sideways shift of the picture's
+        centre of the similarity (scale, turn, shift) that maps them best, by OpenCV's RANSAC
+        on the homography's inliers. None when they share too few."""
+        shared = self._shared(a, b)
+        if shared is None or len(shared[0]) < self.least_matches:
+            return None
+        similarity, _ = cv2.estimateAffinePartial2D(shared[0], shared[1], method=cv2.RANSAC,
+                                                    ransacReprojThreshold=self.pixel_error)
+        if similarity is None:
+            return None
+        centre = np.array([width_px / 2.0, height_px / 2.0])
+        moved = similarity[:, :2] @ centre + similarity[:, 2]
+        return ViewChange(len(shared[0]), float(np.hypot(*similarity[:, 0])), float(moved[0] - centre[0]))
+
+    def _shared(self, a: Keypoints, b: Keypoints) -> tuple[np.ndarray, np.ndarray] | None:
+        """The positions in ``a`` and in ``b`` of the keypoint matches one homography explains."""
         if len(a) < self.least_matches or len(b) < 2:
-            return 0
+            return None
         pairs = self._matcher.knnMatch(a.descriptors, b.descriptors, k=2)
         good = [best for best, second in (p for p in pairs if len(p) == 2)
                 if best.distance < self.ratio * second.distance]
         if len(good) < self.least_matches:
-            return 0
+            return None
         source = a.points[[m.queryIdx for m in good]]
         target = b.points[[m.trainIdx for m in good]]
         homography, mask = cv2.findHomography(source, target, cv2.USAC_DEFAULT, self.pixel_error)
         if homography is None or mask is None:
-            return 0
-        return int(mask.sum())
+            return None
+        keep = mask.ravel() > 0
+        return source[keep], target[keep]
 
 
 class PictureKeypoints:

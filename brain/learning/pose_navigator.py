@@ -46,11 +46,11 @@ from brain.learning.errors import LearningError
 from brain.learning.picture_matcher import PictureMatcher
 from brain.learning.policy import choose_action
 from brain.learning.pose_belief import ParticleFilter, PoseEstimate, bump_likelihood, match_likelihood, motion_sigma
-from brain.learning.pose_belief import near as poses_near
+from brain.learning.goal_keypoints import GoalKeypoints
 from brain.learning.pose_graph import compose, relative
 from brain.learning.pose_model import PoseModel
 from brain.learning.pose_planner import FreeSpace, LatticePlanner, lattice_for
-from brain.learning.visual_homing import goal_ahead
+from brain.learning.visual_homing import KeypointHoming, goal_ahead
 
 PLANNERS = ("value-iteration", "random")
 BLOCKED_OUTCOMES = ("stalled", "obstacle")
@@ -67,26 +67,23 @@ class PoseChoice:
 class PoseNavigator:
     """Localize on a ``PoseModel`` and act towards a goal pose.
 
-    ``particles``: filter size; ``matches``: training appearances consulted per
-    picture; ``place_sigma_mm`` / ``place_sigma_deg``: how far from a matching
-    training picture's pose the robot may stand; ``motion_fraction`` and
-    ``motion_floor_mm`` / ``motion_floor_deg``: odometry noise of one action;
-    ``resetting``: share of particles drawn afresh from the matches each step;
-    ``arrive_mm`` / ``arrive_deg`` / ``arrive_confidence``: when a goal pose
-    counts as reached (``picture_arrive_mm`` / ``picture_arrive_deg`` for a goal
-    picture, whose own match then judges the heading; ``close_compass`` /
-    ``close_arrive_mm``: see ``at_goal``); ``goal_match``: how close (in same-spot
-    scales) the picture must be to the goal picture; ``goal_hypotheses``: goal
-    places one goal picture may stand for; ``goal_sharpness``: how much more PHOG
-    is trusted when placing one picture alone; ``search_by_compass``,
-    ``localize_sigma``, ``localize_rows`` and ``compass_rows`` (its ``row_weight``):
-    see ``PictureMatcher``; ``home_zoom``, ``home_moves`` (``_goal_ahead``), ``strict_goal``
-    (``_picture_matches_goal``); ``verify_goal``: place a goal picture by its keypoints too
-    (``PictureMatcher.verified_place``), and check a stop so (``verify_stop_mm``: ``_refute_arrival``),
-    and localize so (``keypoint_compass``, ``keypoint_share``: ``PictureMatcher.find``), and judge an
-    arrival so (``keypoint_arrive_mm``: ``_keypoints_place_at_goal``); ``qmdp``: choose
-    on the whole belief; ``learn``: bumps block the plan (when the belief holds ``learn_confidence``
-    near its pose; for ``reopen_after`` actions: ``LatticePlanner``); the rest as in ``Navigator``.
+    ``particles``: filter size; ``matches``: training appearances consulted per picture; ``place_sigma_mm`` /
+    ``place_sigma_deg``: how far from a matching training picture's pose the robot may stand;
+    ``motion_fraction`` and ``motion_floor_mm`` / ``motion_floor_deg``: odometry noise of one action;
+    ``resetting``: share of particles drawn afresh from the matches each step; ``arrive_mm`` / ``arrive_deg`` /
+    ``arrive_confidence``: when a goal pose counts as reached (``picture_arrive_mm`` / ``picture_arrive_deg``
+    for a goal picture, whose own match then judges the heading; ``close_compass`` / ``close_arrive_mm``: see
+    ``at_goal``); ``goal_match``: how close (in same-spot scales) the picture must be to the goal picture;
+    ``goal_hypotheses``: goal places one goal picture may stand for; ``goal_sharpness``: how much more PHOG is
+    trusted when placing one picture alone; ``search_by_compass``, ``localize_sigma``, ``localize_rows`` and
+    ``compass_rows`` (its ``row_weight``): see ``PictureMatcher``; ``home_zoom``, ``home_moves``
+    (``_goal_ahead``), ``strict_goal`` (``_picture_matches_goal``); ``verify_goal``: place a goal picture by its
+    keypoints too (``PictureMatcher.verified_place``), and localize so (``keypoint_compass``,
+    ``keypoint_share``: ``PictureMatcher.find``), and check a stop so (``GoalKeypoints``: ``verify_stop_mm``,
+    ``keypoint_arrive_mm``; ``keypoint_home`` with ``home_depth_mm``, ``home_scale`` and ``home_turn_deg``:
+    ``KeypointHoming``); ``qmdp``: choose on the whole belief; ``learn``: bumps block the plan (when the belief
+    holds ``learn_confidence`` near its pose; for ``reopen_after`` actions: ``LatticePlanner``); the rest as in
+    ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -103,7 +100,8 @@ class PoseNavigator:
                  compass_rows: float = 0.5, localize_rows: bool = False, home_zoom: float = 1.1,
                  home_moves: int = 2, strict_goal: float = 0.4, verify_goal: bool = True,
                  verify_stop_mm: float = 750.0, keypoint_compass: float = 0.0, keypoint_share: float = 0.5,
-                 reopen_after: int = 0, keypoint_arrive_mm: float = 0.0) -> None:
+                 reopen_after: int = 0, keypoint_arrive_mm: float = 0.0, keypoint_home: int = 0,
+                 home_depth_mm: float = 3000.0, home_scale: float = 0.1, home_turn_deg: float = 5.0) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -127,11 +125,13 @@ class PoseNavigator:
         self.close_arrive_mm = float(close_arrive_mm)
         self.home_zoom, self.home_moves, self.strict_goal = float(home_zoom), int(home_moves), float(strict_goal)
         self._homed, self._homing, self._strict = 0, False, False  # homing moves made, one due; a strict goal
-        self.verify_stop_mm, self._refuted = float(verify_stop_mm) if verify_goal else 0.0, False
-        self.keypoint_arrive_mm = float(keypoint_arrive_mm)
+        self._refuted = False  # the last picture's keypoints refuted a stop
         self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness,
                                        bool(search_by_compass), localize_sigma, compass_rows, localize_rows,
                                        verify_goal, keypoint_compass, keypoint_share, self.place_sigma)
+        homing = KeypointHoming(float(home_depth_mm), float(home_scale), math.radians(home_turn_deg))
+        self.goal_keypoints = GoalKeypoints(self.pictures, model.appearance.hfov_deg, verify_stop_mm,
+                                            keypoint_arrive_mm, keypoint_home, homing)
         self._selectable = np.array([a not in model.enforced_actions for a in model.actions])
         self._forward = model.forward_action
         cell_mm, headings = lattice_for(model.motions)
@@ -165,6 +165,7 @@ class PoseNavigator:
         self._hypotheses, best_compass = self.pictures.goal_places(appearance, self.place_sigma,
                                                                    self.goal_hypotheses, picture)
         self._strict = best_compass is not None and best_compass > self.strict_goal
+        self.goal_keypoints.set_goal(picture)
         # A goal place's heading comes from pictures taken near it, often tens of
         # degrees off; the goal picture itself judges the heading at arrival.
         self.arrive = self.arrive_picture
@@ -177,6 +178,7 @@ class PoseNavigator:
     def set_goal_pose(self, pose) -> list[int]:
         """Aim at a map pose (x_mm, y_mm, theta_rad) at once; the lattice's goal states."""
         self.pictures.set_goal(None)  # a goal given as a pose has no picture to compare with
+        self.goal_keypoints.set_goal(None)
         self.arrive = self.arrive_pose
         self._hypotheses = [np.asarray(pose, dtype=np.float64)]
         self._hypothesis = 0
@@ -211,7 +213,7 @@ class PoseNavigator:
         step short: ``visual_homing``)."""
         if not self._strict and self.pictures.searched_distance_to_goal() <= self.goal_match:
             return True
-        if self.keypoint_arrive_mm and self._keypoints_place_at_goal():
+        if self.goal_keypoints.places_at_goal(self.goal_pose, self.arrive[1]):
             return True
         compass_on = self.pictures.use_compass and self.goal_compass
         return bool(compass_on) and self.pictures.compass_to_goal(zoomed=self._strict) <= self.goal_compass
@@ -228,10 +230,10 @@ class PoseNavigator:
 
     # ------------------------------------------------------------------ observing
     def observe(self, image: np.ndarray, odom_pose=None) -> PoseEstimate:
-        """``observe_features`` of the picture; about to stop, its keypoints must place it
-        within ``verify_stop_mm`` of the goal place (``_refute_arrival``)."""
+        """``observe_features`` of the picture; about to stop, its keypoints must agree
+        (``_refute_arrival``, ``_goal_elsewhere``)."""
         estimate = self.observe_features(self.describe(image), odom_pose, image)
-        self._refuted = self._refute_arrival(image)
+        self._refuted = self._refute_arrival(image) or self._goal_elsewhere(image)
         return estimate
 
     def observe_features(self, appearance: np.ndarray, odom_pose=None, picture=None) -> PoseEstimate:
@@ -344,12 +346,8 @@ class PoseNavigator:
         self.last_outcome = str(outcome)
 
     def forget_position(self) -> None:
-        self.filter.poses = np.zeros((0, 3))
-        self.filter.weights = np.zeros(0)
-        self._estimate = None
-        self._last_odom = None
-        self._reported = None
-        self._bumped = None
+        self.filter.poses, self.filter.weights = np.zeros((0, 3)), np.zeros(0)
+        self._estimate = self._last_odom = self._reported = self._bumped = None
 
     # ------------------------------------------------------------------ internals
     def _goal_ahead(self) -> bool:
@@ -363,24 +361,28 @@ class PoseNavigator:
             return False
         return goal_ahead(self.pictures.zoom_to_goal(), self.home_zoom)
 
-    def _keypoints_place_at_goal(self) -> bool:
-        """The picture's keypoints, if ``find`` placed it by them, put it within ``keypoint_arrive_mm``
-        and ``arrive`` deg of the goal place: another day's people and light may change the
-        picture too much for the goal picture's compass, but not the keypoints of what stays."""
-        place = self.pictures.placed_by_keypoints
-        return place is not None and bool(poses_near(place[None], self.goal_pose, self.keypoint_arrive_mm,
-                                                     self.arrive[1]).any())
-
     def _refute_arrival(self, image: np.ndarray) -> bool:
-        """About to stop, today's picture placed by its keypoints (``verified_place``) lies
-        farther than ``verify_stop_mm`` or 45 deg from the goal place: the belief was a look-alike's;
-        the robot goes on, half the particles drawn afresh around where the keypoints put it."""
-        if not self.verify_stop_mm or self.pictures.goal_weighted is None or not self.at_goal:
+        """About to stop, today's picture placed by its keypoints lies far from the goal place
+        (``GoalKeypoints.refuting_place``): the belief was a look-alike's; the robot goes on,
+        half the particles drawn afresh around where the keypoints put it."""
+        if self.pictures.goal_weighted is None or not self.at_goal:
             return False
-        place = self.pictures.last_verified_place(image)
-        if place is None or poses_near(place[None], self.goal_pose, self.verify_stop_mm, math.radians(45.0)).any():
+        place = self.goal_keypoints.refuting_place(image, self.goal_pose)
+        if place is None:
             return False
         self.filter.replace(0.5, lambda n: self.filter.draw_from(place[None], np.ones(1), n, *self.place_sigma))
+        return True
+
+    def _goal_elsewhere(self, image: np.ndarray) -> bool:
+        """About to stop, the keypoints today's picture shares with the goal picture say that was
+        taken a step ahead, behind or aside (``GoalKeypoints.goal_elsewhere``): the goal place moves there."""
+        if not self.at_goal:
+            return False
+        place = self.goal_keypoints.goal_elsewhere(image, np.asarray(self._estimate.pose), self.goal_pose)
+        if place is None:
+            return False
+        self._hypotheses[self._hypothesis] = place
+        self._aim(place)
         return True
 
     def _belief_q_row(self) -> np.ndarray:

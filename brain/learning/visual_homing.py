@@ -15,16 +15,23 @@ of those within 200 mm of it. As the navigator's rule (``PoseNavigator``'s
 
 The strips are grey pictures a few dozen pixels wide (``AppearanceSettings``);
 OpenCV warps them. Pure: arrays in, numbers out.
+
+Another day's light and people change the strips, not the keypoints of what
+stays (``KeypointHoming``): the keypoints today's picture shares with the goal
+picture spread apart when the goal was taken ahead, and slide sideways by more
+than the turn between the two cameras when it was taken aside.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from brain.learning.local_features import ViewChange
 from brain.learning.place_recognition import AppearanceSettings, strip_part
 
 ZOOMS = np.round(np.arange(0.75, 1.451, 0.05), 2)
@@ -79,6 +86,48 @@ def goal_ahead(zoom: Zoom, least_zoom: float = 1.1) -> bool:
     """The goal picture was taken ahead along the view: today's strip magnified by
     ``least_zoom`` or more agrees with it clearly better than unmagnified."""
     return zoom.factor >= least_zoom and zoom.distance <= _ZOOM_GAIN * zoom.unzoomed
+
+
+@dataclass(frozen=True)
+class KeypointHoming:
+    """Where the goal picture was taken, seen from today's camera, by how their shared
+    keypoints move (``ViewChange``): the log of the scale is the step along the view
+    over the scene's depth, and the shift's angle less the turn between the cameras
+    is the step aside over it. Measured on the default arena at its three goals,
+    today's camera within 120 mm and 6 deg of the goal's: the scale within
+    0.96-1.04 and the unexplained shift within 2.2 deg (10th-90th percentiles),
+    on the same day and another day alike; a step of 500 mm behind, 1.12-1.24;
+    ahead, 0.79-0.85; aside, 7-14 deg (the strip compass, on another day, found
+    one step aside closer to the goal picture than the goal itself). Both fit a
+    ``depth_mm`` of about 3 m there.
+
+    ``scale_tolerance`` (of the log scale) and ``turn_tolerance_rad``: within both,
+    the goal picture was taken here; ``least_inliers``: fewer shared keypoints
+    say nothing; ``most_mm``: the longest step one look may ask for."""
+
+    depth_mm: float = 3000.0
+    scale_tolerance: float = 0.1
+    turn_tolerance_rad: float = math.radians(5.0)
+    least_inliers: int = 20
+    most_mm: float = 750.0
+
+    def offset(self, change: ViewChange | None, turn_to_goal_rad: float,
+               focal_px: float) -> tuple[float, float] | None:
+        """Where the goal picture's camera stands from today's, (ahead, left) in mm, when
+        beyond the tolerances; None when the goal picture was taken here, or the pictures
+        share too little to tell. ``turn_to_goal_rad``: the goal camera's heading less
+        today's (counter-clockwise), as the robot believes; ``focal_px``: the camera's."""
+        if change is None or change.inliers < self.least_inliers or change.scale <= 0:
+            return None
+        along = math.log(change.scale)
+        aside = math.atan2(change.shift_px, focal_px) - turn_to_goal_rad
+        aside = (aside + math.pi) % (2.0 * math.pi) - math.pi
+        if abs(along) <= self.scale_tolerance and abs(aside) <= self.turn_tolerance_rad:
+            return None
+        ahead_mm = along * self.depth_mm if abs(along) > self.scale_tolerance else 0.0
+        left_mm = aside * self.depth_mm if abs(aside) > self.turn_tolerance_rad else 0.0
+        return (float(np.clip(ahead_mm, -self.most_mm, self.most_mm)),
+                float(np.clip(left_mm, -self.most_mm, self.most_mm)))
 
 
 def _correlation_distances(shifted: np.ndarray, wanted: np.ndarray, masks: np.ndarray) -> np.ndarray:

@@ -1,0 +1,87 @@
+"""What the keypoints say about a stop at the goal place (``PoseNavigator``'s checks).
+
+The belief and the strip compass may both agree that the robot stands at the
+goal when it stands a look-alike away, or one lattice step aside: on another
+day a step aside can look closer to the goal picture than the goal itself. The
+keypoints of what stays in view tell these apart: where they place today's
+picture among the training pictures (``PictureMatcher.verified_place``), and
+how they move between today's picture and the goal picture itself
+(``KeypointHoming``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from brain.learning.picture_matcher import PictureMatcher
+from brain.learning.pose_belief import near as poses_near
+from brain.learning.pose_graph import compose, wrap
+from brain.learning.visual_homing import KeypointHoming
+
+
+class GoalKeypoints:
+    """The keypoint checks of a stop, for one goal at a time (``set_goal``).
+
+    ``verify_stop_mm``: a picture the keypoints place farther from the goal place
+    refutes the stop (0: never); ``arrive_mm``: one they place nearer passes the
+    goal picture check (0: never); ``homes``: how many times per goal the goal
+    picture itself may move the goal place (``goal_elsewhere``; 0: never)."""
+
+    def __init__(self, pictures: PictureMatcher, hfov_deg: float, verify_stop_mm: float = 0.0,
+                 arrive_mm: float = 0.0, homes: int = 0, homing: KeypointHoming | None = None) -> None:
+        verifying = pictures.local_features is not None
+        self.pictures = pictures
+        self.hfov_deg = float(hfov_deg)
+        self.verify_stop_mm = float(verify_stop_mm) if verifying else 0.0
+        self.arrive_mm = float(arrive_mm)
+        self.homes = int(homes) if verifying else 0
+        self.homing = homing or KeypointHoming()
+        self._goal = None  # the goal picture's keypoints
+        self._goal_size = (0, 0)  # and its (width, height) [px]
+        self._homed = 0
+
+    def set_goal(self, picture: np.ndarray | None) -> None:
+        self._homed = 0
+        self._goal = None
+        if self.homes and picture is not None:
+            self._goal = self.pictures.local_features.describe(picture)
+            self._goal_size = (picture.shape[1], picture.shape[0])
+
+    def places_at_goal(self, goal_pose: np.ndarray, radius_rad: float) -> bool:
+        """The last picture's keypoints, if ``find`` placed it by them, put it within
+        ``arrive_mm`` and ``radius_rad`` of the goal place: another day's people and light
+        may change the picture too much for the goal picture's compass, but not the
+        keypoints of what stays."""
+        place = self.pictures.placed_by_keypoints
+        return (bool(self.arrive_mm) and place is not None
+                and bool(poses_near(place[None], goal_pose, self.arrive_mm, radius_rad).any()))
+
+    def refuting_place(self, image: np.ndarray, goal_pose: np.ndarray) -> np.ndarray | None:
+        """Where the keypoints place today's picture (``verified_place``) when that lies
+        farther than ``verify_stop_mm`` or 45 deg from the goal place: a look-alike's."""
+        if not self.verify_stop_mm:
+            return None
+        place = self.pictures.last_verified_place(image)
+        if place is None or poses_near(place[None], goal_pose, self.verify_stop_mm, math.radians(45.0)).any():
+            return None
+        return place
+
+    def goal_elsewhere(self, image: np.ndarray, here: np.ndarray, goal_pose: np.ndarray) -> np.ndarray | None:
+        """The goal place moved to where the keypoints today's picture shares with the goal
+        picture put it from the believed pose ``here`` (``KeypointHoming``), at most
+        ``homes`` times per goal; None when they put it here or cannot tell."""
+        width, height = self._goal_size
+        if self._homed >= self.homes or self._goal is None or image.shape[:2] != (height, width):
+            return None
+        features = self.pictures.local_features
+        change = features.view_change(features.describe(image), self._goal, width, height)
+        focal_px = width / 2.0 / math.tan(math.radians(self.hfov_deg) / 2.0)
+        offset = self.homing.offset(change, float(wrap(goal_pose[2] - here[2])), focal_px)
+        if offset is None:
+            return None
+        self._homed += 1
+        place = compose(here, np.array([offset[0], offset[1], 0.0]))
+        place[2] = goal_pose[2]
+        return place

@@ -1,0 +1,122 @@
+"""Homing on the goal picture by the keypoints both pictures share: how they move
+tells a step ahead, behind or aside from a turn (rendered pictures of the default
+arena, seeded)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from brain.learning.goal_keypoints import GoalKeypoints
+from brain.learning.local_features import LocalFeatures, ViewChange
+from brain.learning.pose_navigator import PoseNavigator
+from brain.learning.visual_homing import KeypointHoming
+from sim.render import Renderer
+from sim.world import load_world
+from tests.test_compass import _arena_grid
+from tests.test_local_features import _model_of_files
+
+ARENA = load_world("default")
+FOCAL_PX = 160.0 / math.tan(math.radians(30.0))  # 320 px wide, 60 deg across
+GOAL = (2500.0, 2500.0, 90.0)  # facing the north wall, 1.5 m away
+
+
+@pytest.fixture(scope="module")
+def grid_model(tmp_path_factory):
+    return _model_of_files(tmp_path_factory.mktemp("grid"), _arena_grid())
+
+
+def _picture(pose, seed=11):
+    return Renderer(ARENA, 320, 240, seed=seed).render(pose)
+
+
+def _change(today_pose) -> ViewChange:
+    features = LocalFeatures()
+    goal = features.describe(_picture(GOAL, seed=9))
+    return features.view_change(features.describe(_picture(today_pose)), goal, 320, 240)
+
+
+def _turn_deg(change: ViewChange) -> float:
+    return math.degrees(math.atan2(change.shift_px, FOCAL_PX))
+
+
+def test_at_the_goal_the_shared_keypoints_hardly_move():
+    change = _change((2510.0, 2490.0, 90.0))
+    assert change.inliers >= 50
+    assert abs(math.log(change.scale)) < 0.04 and abs(_turn_deg(change)) < 2.0
+    assert KeypointHoming().offset(change, 0.0, FOCAL_PX) is None
+    assert _change((2510.0, 2490.0, 90.0)) == change  # the RANSACs are seeded
+
+
+def test_a_turn_shifts_them_by_the_turn_and_is_no_step():
+    """Turned 10 deg to the right of the goal's heading, the goal camera is 10 deg to the
+    left: the keypoints slide right by that much, which the turn explains."""
+    change = _change((2500.0, 2500.0, 80.0))
+    assert _turn_deg(change) == pytest.approx(10.0, abs=2.0)
+    assert abs(math.log(change.scale)) < 0.05
+    assert KeypointHoming().offset(change, math.radians(10.0), FOCAL_PX) is None
+
+
+@pytest.mark.parametrize("today, ahead, left", [
+    ((2500.0, 2000.0, 90.0), 1, 0),  # 500 mm short of the goal: it lies ahead
+    ((2500.0, 3000.0, 90.0), -1, 0),  # 500 mm past it
+    ((3000.0, 2500.0, 90.0), 0, 1),  # 500 mm east, facing north: the goal is to the left
+    ((2000.0, 2500.0, 90.0), 0, -1),
+])
+def test_a_step_off_the_goal_is_told_by_its_direction(today, ahead, left):
+    offset = KeypointHoming().offset(_change(today), 0.0, FOCAL_PX)
+    assert offset is not None
+    for got, sign in zip(offset, (ahead, left)):
+        if sign:
+            assert 250.0 <= sign * got <= 750.0
+        else:
+            assert abs(got) == 0.0
+
+
+@pytest.mark.parametrize("change, turn_deg, expected", [
+    (ViewChange(100, 1.05, 0.0), 0.0, None),  # within both tolerances
+    (ViewChange(19, 1.5, 0.0), 0.0, None),  # too few shared keypoints to tell
+    (ViewChange(100, 1.2, 0.0), 0.0, (3000.0 * math.log(1.2), 0.0)),
+    (ViewChange(100, 0.5, 0.0), 0.0, (-750.0, 0.0)),  # at most ``most_mm`` per look
+    (ViewChange(100, 1.0, FOCAL_PX * math.tan(math.radians(20.0))), 20.0, None),  # the turn explains the shift
+    (ViewChange(100, 1.0, FOCAL_PX * math.tan(math.radians(-8.0))), 0.0, (0.0, 3000.0 * math.radians(-8.0))),
+])
+def test_the_offset_of_a_view_change(change, turn_deg, expected):
+    offset = KeypointHoming().offset(change, math.radians(turn_deg), FOCAL_PX)
+    if expected is None:
+        assert offset is None
+    else:
+        assert offset == pytest.approx(expected, abs=1e-6)
+
+
+def test_the_goal_place_moves_where_the_goal_picture_says(grid_model):
+    """The robot believes it stands at the goal but stands 500 mm east of it: the goal
+    place moves about 500 mm west of the believed pose, once per allowed home."""
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0))
+    checks = GoalKeypoints(navigator.pictures, 60.0, homes=1)
+    checks.set_goal(_picture(GOAL, seed=9))
+    here = np.array([GOAL[0], GOAL[1], math.radians(GOAL[2])])
+    today = _picture((3000.0, 2500.0, 90.0))
+    place = checks.goal_elsewhere(today, here, here)
+    assert place is not None
+    assert place[0] - here[0] == pytest.approx(-500.0, abs=250.0) and abs(place[1] - here[1]) < 150.0
+    assert place[2] == here[2]
+    assert checks.goal_elsewhere(today, here, here) is None  # no homes left for this goal
+    checks.set_goal(_picture(GOAL, seed=9))
+    assert checks.goal_elsewhere(_picture((2490.0, 2510.0, 90.0)), here, here) is None  # at the goal
+
+
+@pytest.mark.parametrize("keypoint_home, stops", [(3, False), (0, True)])
+def test_a_stop_a_step_aside_moves_on(grid_model, keypoint_home, stops):
+    """The belief and a loose goal check say "arrived" a step east of the goal; the
+    keypoints shared with the goal picture say the goal lies west: the robot does not stop."""
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), goal_match=100.0, resetting=0.0,
+                              picture_arrive_mm=900.0, keypoint_home=keypoint_home)
+    navigator.set_goal_picture(_picture(GOAL, seed=9))
+    before = navigator.goal_pose.copy()
+    navigator.observe_true_pose(navigator.goal_pose)
+    navigator.observe(_picture((3000.0, 2500.0, 90.0)))
+    assert navigator.at_goal is stops
+    assert np.allclose(navigator.goal_pose, before) is stops
