@@ -157,6 +157,11 @@ class PictureKeypoints:
                         "(was the dataset moved? process it again where it lies)", path)
         return None
 
+    def view_change(self, picture: Keypoints, index: int, width_px: int, height_px: int) -> ViewChange | None:
+        """``LocalFeatures.view_change`` from ``picture`` to the picture ``index`` (None: unreadable)."""
+        reference = self(int(index))
+        return None if reference is None else self.features.view_change(picture, reference, width_px, height_px)
+
     def inliers(self, picture: Keypoints, indices: np.ndarray) -> np.ndarray:
         """The homography inliers ``picture`` shares with each picture ``indices`` (0: unreadable)."""
         counts = np.zeros(len(indices), dtype=np.int64)

@@ -10,8 +10,11 @@ compass over every training picture. Pure: arrays in, arrays out.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from brain.learning.along_view import along_view
 from brain.learning.errors import LearningError
 from brain.learning.local_features import LocalFeatures, PictureKeypoints
 from brain.learning.place_recognition import CompassTable, compass, nearest, phog_part, thumbnail_part
@@ -96,6 +99,7 @@ class PictureMatcher:
         self.last_compass: float | None = None  # the last searched picture's best compass distance
         self._last_verified: np.ndarray | None = None  # its verified place, once computed
         self._verified_last = False
+        self._verified_by = None  # the last verified picture's keypoints, size, verifying candidates, place
         self._weighted = weighted_appearances(model.appearances, model)
         self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
 
@@ -189,14 +193,35 @@ class PictureMatcher:
         if self._keypoints is None:
             return None
         candidates = self._keypoint_candidates(np.asarray(appearance, dtype=np.float32), shortlist)
-        inliers = self._keypoints.inliers(self.local_features.describe(picture), candidates)
+        keypoints = self.local_features.describe(picture)
+        inliers = self._keypoints.inliers(keypoints, candidates)
         order = np.argsort(-inliers, kind="stable")
         inliers, candidates = inliers[order], candidates[order]
         enough = inliers >= self.least_inliers
         if not enough.any():
+            self._verified_by = None
             return None
         poses = self.turned(appearance, candidates[enough])
-        return best_matches_place(poses, inliers[enough].astype(np.float64), sigma)
+        place = best_matches_place(poses, inliers[enough].astype(np.float64), sigma)
+        self._verified_by = (keypoints, picture.shape[1], picture.shape[0], candidates[enough], inliers[enough], place)
+        return place
+
+    def along_view_fix(self, within_rad: float = math.radians(25.0)) -> tuple[float, float] | None:
+        """The last searched picture's (view heading [rad], position along it [mm]), if ``find``
+        verified it: by how its keypoints grow against its verified candidates taken facing
+        within ``within_rad`` of its verified place (``along_view``); None when they do not tell."""
+        if self._last_verified is None or self._verified_by is None:
+            return None
+        keypoints, width, height, candidates, inliers, place = self._verified_by
+        facing = np.abs(wrap(self.model.poses[candidates, 2] - place[2])) < within_rad
+        changes = [self._keypoints.view_change(keypoints, int(c), width, height) for c in candidates[facing]]
+        known = [k for k, change in enumerate(changes) if change is not None and change.scale > 0]
+        if len(known) < 3:
+            return None
+        poses = self.model.poses[candidates[facing][known]]
+        positions = poses[:, 0] * math.cos(place[2]) + poses[:, 1] * math.sin(place[2])
+        fix = along_view(positions, np.log([changes[k].scale for k in known]), inliers[facing][known])
+        return None if fix is None else (float(place[2]), fix[0])
 
     def _with_verified_place(self, appearance: np.ndarray, picture: np.ndarray, poses: np.ndarray,
                              weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -12,27 +12,25 @@
         outcome = robot.do(choice.name)
         navigator.report(choice.name, outcome)
 
-Localization is appearance-based Monte Carlo localization (Dellaert, Fox,
-Burgard & Thrun 1999) on the map's pictures: particles are poses in the map
-frame; the odometry between two pictures (or, without odometry, the reported
-action's typical motion) moves them with noise; each picture's nearest training
-appearances weigh them by how close they lie to where those pictures were taken
-(and, when those agree poorly, where its keypoints place it). A look-alike elsewhere
-wins nothing unless the odometry agrees, and a few particles are drawn afresh from
-the matches at every step so that a wrong belief recovers (sensor resetting, Lenser
-& Veloso 2000); about to stop, the picture's keypoints must agree.
+Localization is appearance-based Monte Carlo localization (Dellaert, Fox, Burgard & Thrun 1999) on
+the map's pictures: particles are poses in the map frame; the odometry between two pictures (or,
+without odometry, the reported action's typical motion) moves them with noise; each picture's
+nearest training appearances weigh them by how close they lie to where those pictures were taken
+(and, when those agree poorly, where its keypoints place it, along the view too: ``along_view``). A
+look-alike elsewhere wins nothing unless the odometry agrees, and a few particles are drawn afresh
+from the matches at every step so that a wrong belief recovers (sensor resetting, Lenser & Veloso
+2000); about to stop, the picture's keypoints must agree.
 
-Planning is value iteration over a fine lattice of poses (``pose_planner``); the
-action is the believed pose's best (with ``qmdp``: over the particles' action
-values, weighed), epsilon-greedily. A move that ended blocked is learned at once:
-that lattice pose's action leads nowhere, and the plan is solved again.
+Planning is value iteration over a fine lattice of poses (``pose_planner``); the action is the
+believed pose's best (with ``qmdp``: over the particles' action values, weighed), epsilon-greedily.
+A move that ended blocked is learned at once: that lattice pose's action leads nowhere, and the plan
+is solved again.
 
-The goal comes as a picture; one picture may stand for several places (a wall
-seen from close by looks alike all along it), so the navigator keeps a short
-list of goal places (``picture_matcher`` finds them, and every picture's
-matches) and moves on to the next when it stands at one and sees something
-other than the goal picture, or a step on when the goal picture looks like its
-own magnified (``visual_homing``).
+The goal comes as a picture; one picture may stand for several places (a wall seen from close by
+looks alike all along it), so the navigator keeps a short list of goal places (``picture_matcher``
+finds them, and every picture's matches) and moves on to the next when it stands at one and sees
+something other than the goal picture, or a step on when the goal picture looks like its own
+magnified (``visual_homing``).
 """
 
 from __future__ import annotations
@@ -42,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from brain.learning.along_view import along_likelihood
 from brain.learning.errors import LearningError
 from brain.learning.picture_matcher import PictureMatcher
 from brain.learning.policy import choose_action
@@ -68,22 +67,23 @@ class PoseNavigator:
     """Localize on a ``PoseModel`` and act towards a goal pose.
 
     ``particles``: filter size; ``matches``: training appearances consulted per picture; ``place_sigma_mm`` /
-    ``place_sigma_deg``: how far from a matching training picture's pose the robot may stand;
-    ``motion_fraction`` and ``motion_floor_mm`` / ``motion_floor_deg``: odometry noise of one action;
-    ``resetting``: share of particles drawn afresh from the matches each step; ``arrive_mm`` / ``arrive_deg`` /
-    ``arrive_confidence``: when a goal pose counts as reached (``picture_arrive_mm`` / ``picture_arrive_deg``
-    for a goal picture, whose own match then judges the heading; ``close_compass`` / ``close_arrive_mm``: see
-    ``at_goal``); ``goal_match``: how close (in same-spot scales) the picture must be to the goal picture;
-    ``goal_hypotheses``: goal places one goal picture may stand for; ``goal_sharpness``: how much more PHOG is
-    trusted when placing one picture alone; ``search_by_compass``, ``localize_sigma``, ``localize_rows`` and
-    ``compass_rows`` (its ``row_weight``): see ``PictureMatcher``; ``home_zoom``, ``home_moves``
-    (``_goal_ahead``), ``strict_goal`` (``_picture_matches_goal``); ``verify_goal``: place a goal picture by its
-    keypoints too (``PictureMatcher.verified_place``), and localize so (``keypoint_compass``,
-    ``keypoint_share``: ``PictureMatcher.find``), and check a stop so (``GoalKeypoints``: ``verify_stop_mm``,
-    ``keypoint_arrive_mm``; ``keypoint_home`` with ``home_depth_mm``, ``home_scale`` and ``home_turn_deg``:
-    ``KeypointHoming``); ``qmdp``: choose on the whole belief; ``learn``: bumps block the plan (when the belief
-    holds ``learn_confidence`` near its pose; for ``reopen_after`` actions: ``LatticePlanner``); the rest as in
-    ``Navigator``.
+    ``place_sigma_deg``: how far from a matching training picture's pose the robot may stand; ``motion_fraction``
+    and ``motion_floor_mm`` / ``motion_floor_deg``: odometry noise of one action; ``resetting``: share of particles
+    drawn afresh from the matches each step; ``arrive_mm`` / ``arrive_deg`` / ``arrive_confidence``: when a goal
+    pose counts as reached (``picture_arrive_mm`` / ``picture_arrive_deg`` for a goal picture, whose own match then
+    judges the heading; ``close_compass`` / ``close_arrive_mm``: see ``at_goal``); ``goal_match``: how close (in
+    same-spot scales) the picture must be to the goal picture; ``goal_hypotheses``: goal places one goal picture may
+    stand for; ``goal_sharpness``: how much more PHOG is trusted when placing one picture alone;
+    ``search_by_compass``, ``localize_sigma``, ``localize_rows`` and ``compass_rows`` (its ``row_weight``): see
+    ``PictureMatcher``; ``home_zoom``, ``home_moves`` (``_goal_ahead``), ``strict_goal``
+    (``_picture_matches_goal``); ``verify_goal``: place a goal picture by its keypoints too
+    (``PictureMatcher.verified_place``), and localize so (``keypoint_compass``, ``keypoint_share``:
+    ``PictureMatcher.find``), and check a stop so (``GoalKeypoints``: ``verify_stop_mm``, ``keypoint_arrive_mm``;
+    ``keypoint_home`` with ``home_depth_mm``, ``home_scale`` and ``home_turn_deg``: ``KeypointHoming``), and a
+    verified picture's place along its view weighs the particles so within ``along_sigma_mm`` (0: not;
+    ``PictureMatcher.along_view_fix``); ``qmdp``: choose on the whole belief; ``learn``: bumps block the plan (when
+    the belief holds ``learn_confidence`` near its pose; for ``reopen_after`` actions: ``LatticePlanner``); the rest
+    as in ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -101,7 +101,8 @@ class PoseNavigator:
                  home_moves: int = 2, strict_goal: float = 0.4, verify_goal: bool = True,
                  verify_stop_mm: float = 750.0, keypoint_compass: float = 0.0, keypoint_share: float = 0.5,
                  reopen_after: int = 0, keypoint_arrive_mm: float = 0.0, keypoint_home: int = 0,
-                 home_depth_mm: float = 3000.0, home_scale: float = 0.1, home_turn_deg: float = 5.0) -> None:
+                 home_depth_mm: float = 3000.0, home_scale: float = 0.1, home_turn_deg: float = 5.0,
+                 along_sigma_mm: float = 0.0) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -125,7 +126,7 @@ class PoseNavigator:
         self.close_arrive_mm = float(close_arrive_mm)
         self.home_zoom, self.home_moves, self.strict_goal = float(home_zoom), int(home_moves), float(strict_goal)
         self._homed, self._homing, self._strict = 0, False, False  # homing moves made, one due; a strict goal
-        self._refuted = False  # the last picture's keypoints refuted a stop
+        self._refuted, self.along_sigma_mm = False, float(along_sigma_mm)  # _refuted: the keypoints refuted a stop
         self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness,
                                        bool(search_by_compass), localize_sigma, compass_rows, localize_rows,
                                        verify_goal, keypoint_compass, keypoint_share, self.place_sigma)
@@ -141,8 +142,7 @@ class PoseNavigator:
         self._goals: np.ndarray | None = None
         self._estimate: PoseEstimate | None = None
         self._last_odom: np.ndarray | None = None
-        self._pending_motion = np.zeros(3)
-        self._pending_blocked = False
+        self._pending_motion, self._pending_blocked = np.zeros(3), False
         self._reported: int | None = None
         self._bumped: np.ndarray | None = None  # the typical motion of a drive that ended blocked
         self.last_outcome: str | None = None
@@ -180,8 +180,7 @@ class PoseNavigator:
         self.pictures.set_goal(None)  # a goal given as a pose has no picture to compare with
         self.goal_keypoints.set_goal(None)
         self.arrive = self.arrive_pose
-        self._hypotheses = [np.asarray(pose, dtype=np.float64)]
-        self._hypothesis = 0
+        self._hypotheses, self._hypothesis = [np.asarray(pose, dtype=np.float64)], 0
         return self._aim(self._hypotheses[0])
 
     def _aim(self, pose) -> list[int]:
@@ -253,6 +252,8 @@ class PoseNavigator:
         elif self._bumped is not None:
             self.filter.weigh(bump_likelihood(self.filter.poses, self._bumped, self.planner_model.free.is_free))
         self.filter.weigh(match_likelihood(self.filter.poses, poses, weights, self.place_sigma))
+        if self.along_sigma_mm and (fix := self.pictures.along_view_fix()) is not None:
+            self.filter.weigh(along_likelihood(self.filter.poses, *fix, self.along_sigma_mm))
         self.filter.resample_if_needed()
         if self.resetting > 0:
             share = self.resetting * min(1.0, float(weights.max()))  # a verified place weighs more than 1
@@ -362,9 +363,8 @@ class PoseNavigator:
         return goal_ahead(self.pictures.zoom_to_goal(), self.home_zoom)
 
     def _refute_arrival(self, image: np.ndarray) -> bool:
-        """About to stop, today's picture placed by its keypoints lies far from the goal place
-        (``GoalKeypoints.refuting_place``): the belief was a look-alike's; the robot goes on,
-        half the particles drawn afresh around where the keypoints put it."""
+        """About to stop, the keypoints place the picture far from the goal place (``GoalKeypoints.refuting_place``):
+        a look-alike's; the robot goes on, half the particles drawn afresh around that place."""
         if self.pictures.goal_weighted is None or not self.at_goal:
             return False
         place = self.goal_keypoints.refuting_place(image, self.goal_pose)
