@@ -42,10 +42,10 @@ import numpy as np
 
 from brain.learning.along_view import along_likelihood
 from brain.learning.errors import LearningError
+from brain.learning.goal_keypoints import GoalKeypoints
 from brain.learning.picture_matcher import PictureMatcher
 from brain.learning.policy import choose_action
 from brain.learning.pose_belief import ParticleFilter, PoseEstimate, bump_likelihood, match_likelihood, motion_sigma
-from brain.learning.goal_keypoints import GoalKeypoints
 from brain.learning.pose_graph import compose, relative
 from brain.learning.pose_model import PoseModel
 from brain.learning.pose_planner import FreeSpace, LatticePlanner, lattice_for
