@@ -49,6 +49,11 @@ class GoalKeypoints:
             self._goal = self.pictures.local_features.describe(picture)
             self._goal_size = (picture.shape[1], picture.shape[0])
 
+    @property
+    def may_home(self) -> bool:
+        """A goal picture to home on, and homes left for it (``goal_elsewhere``)."""
+        return self._goal is not None and self._homed < self.homes
+
     def places_at_goal(self, goal_pose: np.ndarray, radius_rad: float) -> bool:
         """The last picture's keypoints, if ``find`` placed it by them, put it within
         ``arrive_mm`` and ``radius_rad`` of the goal place: another day's people and light
@@ -73,7 +78,7 @@ class GoalKeypoints:
         picture put it from the believed pose ``here`` (``KeypointHoming``), at most
         ``homes`` times per goal; None when they put it here or cannot tell."""
         width, height = self._goal_size
-        if self._homed >= self.homes or self._goal is None or image.shape[:2] != (height, width):
+        if not self.may_home or image.shape[:2] != (height, width):
             return None
         features = self.pictures.local_features
         change = features.view_change(features.describe(image), self._goal, width, height)

@@ -376,7 +376,7 @@ class PoseNavigator:
     def _goal_elsewhere(self, image: np.ndarray) -> bool:
         """About to stop, the keypoints today's picture shares with the goal picture say that was
         taken a step ahead, behind or aside (``GoalKeypoints.goal_elsewhere``): the goal place moves there."""
-        if not self.at_goal:
+        if not self.goal_keypoints.may_home or not self.at_goal:
             return False
         place = self.goal_keypoints.goal_elsewhere(image, np.asarray(self._estimate.pose), self.goal_pose)
         if place is None:

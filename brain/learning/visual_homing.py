@@ -33,6 +33,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from brain.learning.local_features import ViewChange
 from brain.learning.place_recognition import AppearanceSettings, strip_part
+from brain.learning.pose_graph import wrap
 
 ZOOMS = np.round(np.arange(0.75, 1.451, 0.05), 2)
 _LEAST_OVERLAP = 0.4  # of the strip both views must see at a zoom and shift
@@ -120,8 +121,7 @@ class KeypointHoming:
         if change is None or change.inliers < self.least_inliers or change.scale <= 0:
             return None
         along = math.log(change.scale)
-        aside = math.atan2(change.shift_px, focal_px) - turn_to_goal_rad
-        aside = (aside + math.pi) % (2.0 * math.pi) - math.pi
+        aside = float(wrap(math.atan2(change.shift_px, focal_px) - turn_to_goal_rad))
         if abs(along) <= self.scale_tolerance and abs(aside) <= self.turn_tolerance_rad:
             return None
         ahead_mm = along * self.depth_mm if abs(along) > self.scale_tolerance else 0.0
