@@ -120,3 +120,32 @@ def test_a_stop_a_step_aside_moves_on(grid_model, keypoint_home, stops):
     navigator.observe(_picture((3000.0, 2500.0, 90.0)))
     assert navigator.at_goal is stops
     assert np.allclose(navigator.goal_pose, before) is stops
+
+
+@pytest.mark.parametrize("today, turn_deg", [((2510.0, 2490.0, 90.0), 0.0), ((2500.0, 2500.0, 80.0), 10.0),
+                                             ((2500.0, 2500.0, 100.0), -10.0), ((3000.0, 2500.0, 90.0), 0.0)])
+def test_the_homography_tells_a_turn_from_a_step_aside(today, turn_deg):
+    """The goal camera's heading less today's, by the homography of the two pictures: a
+    turn slants the wall's picture, a step aside does not (500 mm east, the keypoints
+    shift by 9 deg all the same)."""
+    features = LocalFeatures()
+    goal = features.describe(_picture(GOAL, seed=9))
+    change = features.view_change(features.describe(_picture(today)), goal, 320, 240, FOCAL_PX)
+    assert change.turn_rad is not None
+    assert math.degrees(change.turn_rad) == pytest.approx(turn_deg, abs=4.0)
+    if abs(today[0] - GOAL[0]) >= 400.0:
+        assert _turn_deg(change) > 6.0
+    assert features.view_change(features.describe(_picture(today)), goal, 320, 240).turn_rad is None  # not asked
+
+
+@pytest.mark.parametrize("camera_turn, moves", [(True, False), (False, True)])
+def test_a_robot_turned_at_the_goal_believing_it_straight_stays_by_the_homography(grid_model, camera_turn, moves):
+    """At the goal but turned 10 deg right of it, the robot believes it faces the goal's way:
+    the believed turn leaves the keypoints' 10 deg shift to a step aside, the homography's
+    turn explains it."""
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0))
+    checks = GoalKeypoints(navigator.pictures, 60.0, homes=1, camera_turn=camera_turn)
+    checks.set_goal(_picture(GOAL, seed=9))
+    here = np.array([GOAL[0], GOAL[1], math.radians(GOAL[2])])
+    place = checks.goal_elsewhere(_picture((2500.0, 2500.0, 80.0)), here, here)
+    assert (place is not None) is moves

@@ -27,10 +27,14 @@ class GoalKeypoints:
     ``verify_stop_mm``: a picture the keypoints place farther from the goal place
     refutes the stop (0: never); ``arrive_mm``: one they place nearer passes the
     goal picture check (0: never); ``homes``: how many times per goal the goal
-    picture itself may move the goal place (``goal_elsewhere``; 0: never)."""
+    picture itself may move the goal place (``goal_elsewhere``; 0: never), and with
+    ``camera_turn`` the turn between today's camera and the goal's comes from the
+    homography of their pictures where it can tell (``local_features.camera_turn``),
+    not from the belief."""
 
     def __init__(self, pictures: PictureMatcher, hfov_deg: float, verify_stop_mm: float = 0.0,
-                 arrive_mm: float = 0.0, homes: int = 0, homing: KeypointHoming | None = None) -> None:
+                 arrive_mm: float = 0.0, homes: int = 0, homing: KeypointHoming | None = None,
+                 camera_turn: bool = False) -> None:
         verifying = pictures.local_features is not None
         self.pictures = pictures
         self.hfov_deg = float(hfov_deg)
@@ -38,6 +42,7 @@ class GoalKeypoints:
         self.arrive_mm = float(arrive_mm)
         self.homes = int(homes) if verifying else 0
         self.homing = homing or KeypointHoming()
+        self.camera_turn = bool(camera_turn)
         self._goal = None  # the goal picture's keypoints
         self._goal_size = (0, 0)  # and its (width, height) [px]
         self._homed = 0
@@ -81,9 +86,11 @@ class GoalKeypoints:
         if not self.may_home or image.shape[:2] != (height, width):
             return None
         features = self.pictures.local_features
-        change = features.view_change(features.describe(image), self._goal, width, height)
         focal_px = width / 2.0 / math.tan(math.radians(self.hfov_deg) / 2.0)
-        offset = self.homing.offset(change, float(wrap(goal_pose[2] - here[2])), focal_px)
+        change = features.view_change(features.describe(image), self._goal, width, height,
+                                      focal_px if self.camera_turn else None)
+        turn = float(wrap(goal_pose[2] - here[2])) if change is None or change.turn_rad is None else change.turn_rad
+        offset = self.homing.offset(change, turn, focal_px)
         if offset is None:
             return None
         self._homed += 1

@@ -53,11 +53,38 @@ class ViewChange:
     """How the keypoints two pictures share move from the first to the second:
     ``inliers`` (of one homography), the ``scale`` (above 1: they spread apart, as
     when stepping towards them) and the sideways ``shift_px`` of the picture's
-    centre (positive: to the right)."""
+    centre (positive: to the right); and, when asked for and told, ``turn_rad``,
+    the second camera's heading less the first's (counter-clockwise) by the
+    homography (``camera_turn``)."""
 
     inliers: int
     scale: float
     shift_px: float
+    turn_rad: float | None = None
+
+
+def camera_turn(homography: np.ndarray, width_px: int, height_px: int, focal_px: float,
+                facing: float = 0.8) -> float | None:
+    """The turn from the first camera to the second (the second's heading less the first's,
+    counter-clockwise, [rad]) that a homography between their pictures says, the scene taken
+    for a plane facing the cameras; None when no reading of it has a plane facing them within
+    ``facing`` (the cosine of the plane's normal to the view).
+
+    A turn and a step aside shift a wall's picture alike, but only a turn also slants it
+    (the side it turns to grows), and the homography holds both: OpenCV's decomposition
+    gives its up to four readings (rotation, translation over the plane's distance, the
+    plane's normal), of which the one whose plane faces the view is the wall's. Measured on
+    the default arena (110 pictures within 550 mm aside, 100 mm along and 15 deg of the
+    three goals', against the goal pictures): within 0.9 deg of the true turn in the median,
+    3.3 deg at the 80th percentile, 6.0 at the 90th; the robot's belief of that turn near a
+    goal was 5.2 deg off in the median (90th percentile 15 deg)."""
+    camera = np.array([[focal_px, 0.0, width_px / 2.0], [0.0, focal_px, height_px / 2.0], [0.0, 0.0, 1.0]])
+    _count, rotations, _translations, normals = cv2.decomposeHomographyMat(homography, camera)
+    best = max(range(len(rotations)), key=lambda k: abs(float(normals[k][2, 0])))
+    if abs(float(normals[best][2, 0])) < facing:
+        return None
+    rotation = rotations[best]
+    return float(np.arctan2(rotation[0, 2], rotation[0, 0]))
 
 
 class LocalFeatures:
@@ -89,24 +116,27 @@ class LocalFeatures:
         shared = self._shared(a, b)
         return 0 if shared is None else len(shared[0])
 
-    def view_change(self, a: Keypoints, b: Keypoints, width_px: int, height_px: int) -> ViewChange | None:
+    def view_change(self, a: Keypoints, b: Keypoints, width_px: int, height_px: int,
+                    focal_px: float | None = None) -> ViewChange | None:
         """How the keypoints ``a`` and ``b`` share (``inliers``) move from picture ``a`` to ``b``
         (both ``width_px`` x ``height_px``): the scale and the sideways shift of the picture's
         centre of the similarity (scale, turn, shift) that maps them best, by OpenCV's RANSAC
-        on the homography's inliers. None when they share too few."""
+        on the homography's inliers; with the camera's ``focal_px``, the turn between the
+        cameras too (``camera_turn``). None when they share too few."""
         shared = self._shared(a, b)
         if shared is None or len(shared[0]) < self.least_matches:
             return None
+        turn = None if focal_px is None else camera_turn(shared[2], width_px, height_px, focal_px)
         similarity, _ = cv2.estimateAffinePartial2D(shared[0], shared[1], method=cv2.RANSAC,
                                                     ransacReprojThreshold=self.pixel_error)
         if similarity is None:
             return None
         centre = np.array([width_px / 2.0, height_px / 2.0])
         moved = similarity[:, :2] @ centre + similarity[:, 2]
-        return ViewChange(len(shared[0]), float(np.hypot(*similarity[:, 0])), float(moved[0] - centre[0]))
+        return ViewChange(len(shared[0]), float(np.hypot(*similarity[:, 0])), float(moved[0] - centre[0]), turn)
 
-    def _shared(self, a: Keypoints, b: Keypoints) -> tuple[np.ndarray, np.ndarray] | None:
-        """The positions in ``a`` and in ``b`` of the keypoint matches one homography explains."""
+    def _shared(self, a: Keypoints, b: Keypoints) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The positions in ``a`` and in ``b`` of the keypoint matches one homography explains, and it."""
         if len(a) < self.least_matches or len(b) < 2:
             return None
         pairs = self._matcher.knnMatch(a.descriptors, b.descriptors, k=2)
@@ -120,7 +150,7 @@ class LocalFeatures:
         if homography is None or mask is None:
             return None
         keep = mask.ravel() > 0
-        return source[keep], target[keep]
+        return source[keep], target[keep], homography
 
 
 class PictureKeypoints:

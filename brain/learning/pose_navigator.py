@@ -79,11 +79,11 @@ class PoseNavigator:
     (``_picture_matches_goal``); ``verify_goal``: place a goal picture by its keypoints too
     (``PictureMatcher.verified_place``), and localize so (``keypoint_compass``, ``keypoint_share``:
     ``PictureMatcher.find``), and check a stop so (``GoalKeypoints``: ``verify_stop_mm``, ``keypoint_arrive_mm``;
-    ``keypoint_home`` with ``home_depth_mm``, ``home_scale`` and ``home_turn_deg``: ``KeypointHoming``), and a
-    verified picture's place along its view weighs the particles so within ``along_sigma_mm`` (0: not;
-    ``PictureMatcher.along_view_fix``); ``qmdp``: choose on the whole belief; ``learn``: bumps block the plan (when
-    the belief holds ``learn_confidence`` near its pose; for ``reopen_after`` actions: ``LatticePlanner``); the rest
-    as in ``Navigator``.
+    ``keypoint_home`` with ``home_depth_mm``, ``home_scale``, ``home_turn_deg`` and ``home_camera_turn``:
+    ``KeypointHoming``, ``GoalKeypoints``), and a verified picture's place along its view weighs the particles so
+    within ``along_sigma_mm`` (0: not; ``PictureMatcher.along_view_fix``); ``qmdp``: choose on the whole belief;
+    ``learn``: bumps block the plan (when the belief holds ``learn_confidence`` near its pose; for ``reopen_after``
+    actions: ``LatticePlanner``); the rest as in ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -102,7 +102,7 @@ class PoseNavigator:
                  verify_stop_mm: float = 750.0, keypoint_compass: float = 0.0, keypoint_share: float = 0.5,
                  reopen_after: int = 0, keypoint_arrive_mm: float = 0.0, keypoint_home: int = 0,
                  home_depth_mm: float = 3000.0, home_scale: float = 0.1, home_turn_deg: float = 5.0,
-                 along_sigma_mm: float = 0.0) -> None:
+                 along_sigma_mm: float = 0.0, home_camera_turn: bool = False) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -132,7 +132,7 @@ class PoseNavigator:
                                        verify_goal, keypoint_compass, keypoint_share, self.place_sigma)
         homing = KeypointHoming(float(home_depth_mm), float(home_scale), math.radians(home_turn_deg))
         self.goal_keypoints = GoalKeypoints(self.pictures, model.appearance.hfov_deg, verify_stop_mm,
-                                            keypoint_arrive_mm, keypoint_home, homing)
+                                            keypoint_arrive_mm, keypoint_home, homing, bool(home_camera_turn))
         self._selectable = np.array([a not in model.enforced_actions for a in model.actions])
         self._forward = model.forward_action
         cell_mm, headings = lattice_for(model.motions)
