@@ -30,17 +30,19 @@ class GoalKeypoints:
     picture itself may move the goal place (``goal_elsewhere``; 0: never), and with
     ``camera_turn`` the turn between today's camera and the goal's comes from the
     homography of their pictures where it can tell (``local_features.camera_turn``),
-    not from the belief."""
+    not from the belief; ``sharing``: keep the goal picture's keypoints for
+    ``shared_with_goal``."""
 
     def __init__(self, pictures: PictureMatcher, hfov_deg: float, verify_stop_mm: float = 0.0,
                  arrive_mm: float = 0.0, homes: int = 0, homing: KeypointHoming | None = None,
-                 camera_turn: bool = False) -> None:
+                 camera_turn: bool = False, sharing: bool = False) -> None:
         verifying = pictures.local_features is not None
         self.pictures = pictures
         self.hfov_deg = float(hfov_deg)
         self.verify_stop_mm = float(verify_stop_mm) if verifying else 0.0
         self.arrive_mm = float(arrive_mm)
         self.homes = int(homes) if verifying else 0
+        self.sharing = bool(sharing) and verifying
         self.homing = homing or KeypointHoming()
         self.camera_turn = bool(camera_turn)
         self._goal = None  # the goal picture's keypoints
@@ -50,7 +52,7 @@ class GoalKeypoints:
     def set_goal(self, picture: np.ndarray | None) -> None:
         self._homed = 0
         self._goal = None
-        if self.homes and picture is not None:
+        if (self.homes or self.sharing) and picture is not None:
             self._goal = self.pictures.local_features.describe(picture)
             self._goal_size = (picture.shape[1], picture.shape[0])
 
@@ -58,6 +60,14 @@ class GoalKeypoints:
     def may_home(self) -> bool:
         """A goal picture to home on, and homes left for it (``goal_elsewhere``)."""
         return self._goal is not None and self._homed < self.homes
+
+    def shared_with_goal(self, image: np.ndarray) -> int:
+        """How many keypoints today's picture shares with the goal picture under one homography
+        (0 without a goal picture kept, or of another size)."""
+        if self._goal is None or image.shape[1::-1] != self._goal_size:
+            return 0
+        features = self.pictures.local_features
+        return features.inliers(features.describe(image), self._goal)
 
     def places_at_goal(self, goal_pose: np.ndarray, radius_rad: float) -> bool:
         """The last picture's keypoints, if ``find`` placed it by them, put it within

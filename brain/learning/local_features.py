@@ -74,10 +74,12 @@ def camera_turn(homography: np.ndarray, width_px: int, height_px: int, focal_px:
     (the side it turns to grows), and the homography holds both: OpenCV's decomposition
     gives its up to four readings (rotation, translation over the plane's distance, the
     plane's normal), of which the one whose plane faces the view is the wall's. Measured on
-    the default arena (110 pictures within 550 mm aside, 100 mm along and 15 deg of the
-    three goals', against the goal pictures): within 0.9 deg of the true turn in the median,
-    3.3 deg at the 80th percentile, 6.0 at the 90th; the robot's belief of that turn near a
-    goal was 5.2 deg off in the median (90th percentile 15 deg)."""
+    the default arena against its three goal pictures (``scripts/goal_views.py``): of 112
+    pictures within 560 mm aside, 100 mm along and 15 deg of the goals', it told the turn
+    for 101, 0.6 deg off in the median (80th percentile 2.0, 90th 3.8); within 400 mm along
+    and 30 deg, for 83 of 97, 1.2 deg off (4.7, 7.1), the worst where the pictures share
+    fewer than 50 keypoints. The robot's belief of that turn near a goal was 5.2 deg off in
+    the median (90th percentile 15 deg)."""
     camera = np.array([[focal_px, 0.0, width_px / 2.0], [0.0, focal_px, height_px / 2.0], [0.0, 0.0, 1.0]])
     _count, rotations, _translations, normals = cv2.decomposeHomographyMat(homography, camera)
     best = max(range(len(rotations)), key=lambda k: abs(float(normals[k][2, 0])))

@@ -238,6 +238,11 @@ class PictureMatcher:
         return np.vstack([poses, place[None]]), np.append(weights, weights.sum() * share / (1.0 - share))
 
     @property
+    def verified_inliers(self) -> int:
+        """The most keypoints the last verified picture shared with a training picture (0: none)."""
+        return 0 if self._verified_by is None else int(self._verified_by[4][0])
+
+    @property
     def placed_by_keypoints(self) -> np.ndarray | None:
         """The last searched picture's verified place if computed (``find``, ``last_verified_place``)."""
         return self._last_verified

@@ -42,6 +42,7 @@ import numpy as np
 
 from brain.learning.along_view import along_likelihood
 from brain.learning.errors import LearningError
+from brain.learning.goal_cells import GoalCells, robot_steps
 from brain.learning.goal_keypoints import GoalKeypoints
 from brain.learning.picture_matcher import PictureMatcher
 from brain.learning.policy import choose_action
@@ -81,7 +82,8 @@ class PoseNavigator:
     ``PictureMatcher.find``), and check a stop so (``GoalKeypoints``: ``verify_stop_mm``, ``keypoint_arrive_mm``;
     ``keypoint_home`` with ``home_depth_mm``, ``home_scale``, ``home_turn_deg`` and ``home_camera_turn``:
     ``KeypointHoming``, ``GoalKeypoints``), and a verified picture's place along its view weighs the particles so
-    within ``along_sigma_mm`` (0: not; ``PictureMatcher.along_view_fix``); ``qmdp``: choose on the whole belief;
+    within ``along_sigma_mm`` (0: not; ``PictureMatcher.along_view_fix``), and a stop may look from across the goal
+    place first (``goal_cells``: ``GoalCells``' patience in actions, 0: not); ``qmdp``: choose on the whole belief;
     ``learn``: bumps block the plan (when the belief holds ``learn_confidence`` near its pose; for ``reopen_after``
     actions: ``LatticePlanner``); the rest as in ``Navigator``.
     """
@@ -102,7 +104,7 @@ class PoseNavigator:
                  verify_stop_mm: float = 750.0, keypoint_compass: float = 0.0, keypoint_share: float = 0.5,
                  reopen_after: int = 0, keypoint_arrive_mm: float = 0.0, keypoint_home: int = 0,
                  home_depth_mm: float = 3000.0, home_scale: float = 0.1, home_turn_deg: float = 5.0,
-                 along_sigma_mm: float = 0.0, home_camera_turn: bool = False) -> None:
+                 along_sigma_mm: float = 0.0, home_camera_turn: bool = False, goal_cells: int = 0) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -132,9 +134,11 @@ class PoseNavigator:
                                        verify_goal, keypoint_compass, keypoint_share, self.place_sigma)
         homing = KeypointHoming(float(home_depth_mm), float(home_scale), math.radians(home_turn_deg))
         self.goal_keypoints = GoalKeypoints(self.pictures, model.appearance.hfov_deg, verify_stop_mm,
-                                            keypoint_arrive_mm, keypoint_home, homing, bool(home_camera_turn))
+                                            keypoint_arrive_mm, keypoint_home, homing, bool(home_camera_turn),
+                                            goal_cells > 0)
         self._selectable = np.array([a not in model.enforced_actions for a in model.actions])
         self._forward = model.forward_action
+        self.goal_cells = GoalCells(goal_cells, *robot_steps(model.motions, self._forward))
         cell_mm, headings = lattice_for(model.motions)
         self.planner_model = LatticePlanner(FreeSpace(model.poses, [model.paths()], cell_mm), model.motions,
                                             self._selectable, headings, discount, goal_value, int(reopen_after))
@@ -166,6 +170,7 @@ class PoseNavigator:
                                                                    self.goal_hypotheses, picture)
         self._strict = best_compass is not None and best_compass > self.strict_goal
         self.goal_keypoints.set_goal(picture)
+        self.goal_cells.reference = self.pictures.verified_inliers if picture is not None else 0
         # A goal place's heading comes from pictures taken near it, often tens of
         # degrees off; the goal picture itself judges the heading at arrival.
         self.arrive = self.arrive_picture
@@ -179,6 +184,7 @@ class PoseNavigator:
         """Aim at a map pose (x_mm, y_mm, theta_rad) at once; the lattice's goal states."""
         self.pictures.set_goal(None)  # a goal given as a pose has no picture to compare with
         self.goal_keypoints.set_goal(None)
+        self.goal_cells.reference = 0
         self.arrive = self.arrive_pose
         self._hypotheses, self._hypothesis = [np.asarray(pose, dtype=np.float64)], 0
         return self._aim(self._hypotheses[0])
@@ -187,6 +193,7 @@ class PoseNavigator:
         self.goal_pose = np.asarray(pose, dtype=np.float64)
         self._homed = 0
         self._goals = self.planner_model.set_goal(self.goal_pose, *self.arrive)
+        self.goal_cells.aim(self._goals, self.planner_model.centres[self._goals], self.goal_pose, self.arrive[0])
         return self._goals.tolist()
 
     def _next_hypothesis_if_wrong(self) -> None:
@@ -232,7 +239,7 @@ class PoseNavigator:
         """``observe_features`` of the picture; about to stop, its keypoints must agree
         (``_refute_arrival``, ``_goal_elsewhere``)."""
         estimate = self.observe_features(self.describe(image), odom_pose, image)
-        self._refuted = self._refute_arrival(image) or self._goal_elsewhere(image)
+        self._refuted = self._refute_arrival(image) or self._goal_elsewhere(image) or self._look_elsewhere(image)
         return estimate
 
     def observe_features(self, appearance: np.ndarray, odom_pose=None, picture=None) -> PoseEstimate:
@@ -344,6 +351,8 @@ class PoseNavigator:
                 and self._estimate.state >= 0 and self._estimate.confidence >= self.learn_confidence):
             self.planner_model.block(self._estimate.state, index)
         self.planner_model.acted()
+        if (goals := self.goal_cells.acted()) is not None:
+            self._goals = self.planner_model.aim_at(goals)
         self.last_outcome = str(outcome)
 
     def forget_position(self) -> None:
@@ -384,6 +393,16 @@ class PoseNavigator:
         self._hypotheses[self._hypothesis] = place
         self._aim(place)
         return True
+
+    def _look_elsewhere(self, image: np.ndarray) -> bool:
+        """About to stop with a picture that shares few keypoints with the goal picture, the spot across
+        the goal place is seen first (``GoalCells``): the plan aims there, and back if it shares fewer."""
+        if not self.goal_cells.patience or self.goal_cells.done or not self.at_goal:
+            return False
+        aim = self.goal_cells.at_goal(self._estimate.pose, self.goal_keypoints.shared_with_goal(image))
+        if aim is not None:
+            self._goals = self.planner_model.aim_at(aim)
+        return aim is not None
 
     def _belief_q_row(self) -> np.ndarray:
         """The action values of the believed pose or, with ``qmdp``, the

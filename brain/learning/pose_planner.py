@@ -143,10 +143,14 @@ class LatticePlanner:
             goals = np.array([int(np.argmin(score))])
             if distance[goals[0]] > 2 * radius_mm + self.free.cell_mm:
                 raise LearningError("the goal lies where no training robot went; train there first")
-        self._goals = goals
+        return self.aim_at(goals)
+
+    def aim_at(self, goals: np.ndarray) -> np.ndarray:
+        """These lattice states as the goal states; solves the plan."""
+        self._goals = np.asarray(goals, dtype=np.int64)
         self.values = np.zeros(self.n_states)
         self.solve()
-        return goals
+        return self._goals
 
     def solve(self, max_sweeps: int = 10_000, threshold: float = 1e-6) -> int:
         """Value iteration to convergence from the current values."""
