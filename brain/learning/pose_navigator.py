@@ -237,7 +237,7 @@ class PoseNavigator:
     # ------------------------------------------------------------------ observing
     def observe(self, image: np.ndarray, odom_pose=None) -> PoseEstimate:
         """``observe_features`` of the picture; about to stop, its keypoints must agree
-        (``_refute_arrival``, ``_goal_elsewhere``)."""
+        (``_refute_arrival``, ``_goal_elsewhere``, ``_look_elsewhere``)."""
         estimate = self.observe_features(self.describe(image), odom_pose, image)
         self._refuted = self._refute_arrival(image) or self._goal_elsewhere(image) or self._look_elsewhere(image)
         return estimate
