@@ -67,6 +67,7 @@ class GoalCells:
         self.first: np.ndarray | None = None  # the spot of the stop that began the look
         self._first_shared = 0
         self.target: np.ndarray | None = None  # the spot aimed at
+        self._returning = False  # the target is the first spot again: it shared more
         self._waited = 0
         self.done = False  # looked once for this goal place: stop as the goal checks say
 
@@ -92,14 +93,14 @@ class GoalCells:
             return states
         if np.hypot(*(spot - self.first)) <= self.near_mm:
             self._first_shared = max(self._first_shared, shared)
-            if self.target is self.first:  # back at the better spot
+            if self._returning:  # back at the better spot
                 self.done = True
                 return None
             return self._near(self.target)
         if shared >= self._first_shared:  # elsewhere, and better than the first spot
             self.done = True
             return None
-        self.target, self._waited = self.first, 0
+        self.target, self._returning, self._waited = self.first, True, 0
         return self._near(self.first)
 
     def acted(self) -> np.ndarray | None:

@@ -104,14 +104,24 @@ class LocalFeatures:
         self.pixel_error = float(pixel_error)
         self._orb = cv2.ORB_create(self.keypoints)
         self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
+        self._last: tuple[np.ndarray, Keypoints] | None = None  # the last picture described (a copy) and its keypoints
 
     def describe(self, image: np.ndarray) -> Keypoints:
+        """The picture's keypoints. About to stop, one picture is checked several ways
+        (where the training pictures place it, what it shares with the goal picture), so the
+        same picture twice in a row is described once: a comparison costs about a hundredth
+        of a description."""
+        last = self._last
+        if last is not None and last[0].shape == image.shape and np.array_equal(last[0], image):
+            return last[1]
         grey = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
         found, descriptors = self._orb.detectAndCompute(cv2.equalizeHist(grey), None)
         points = np.array([k.pt for k in found], dtype=np.float32).reshape(-1, 2)
         if descriptors is None:
             descriptors = np.zeros((0, 32), dtype=np.uint8)
-        return Keypoints(points, descriptors)
+        keypoints = Keypoints(points, descriptors)
+        self._last = (image.copy(), keypoints)
+        return keypoints
 
     def inliers(self, a: Keypoints, b: Keypoints) -> int:
         """How many of ``a``'s keypoint matches in ``b`` one homography explains (0: too few to tell)."""

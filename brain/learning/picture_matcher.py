@@ -11,18 +11,31 @@ compass over every training picture. Pure: arrays in, arrays out.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from brain.learning.along_view import along_view
 from brain.learning.errors import LearningError
-from brain.learning.local_features import LocalFeatures, PictureKeypoints
+from brain.learning.local_features import Keypoints, LocalFeatures, PictureKeypoints
 from brain.learning.place_recognition import CompassTable, compass, nearest, phog_part, thumbnail_part
 from brain.learning.pose_belief import best_matches_place, weighted_modes
 from brain.learning.pose_belief import near as poses_near  # ``find`` has a parameter named near
 from brain.learning.pose_graph import wrap
 from brain.learning.pose_model import PoseModel
 from brain.learning.visual_homing import Zoom, zoom_to_goal
+
+
+class Verification(NamedTuple):
+    """How ``PictureMatcher.verified_place`` placed a picture: its keypoints and size [px], the
+    training pictures that share enough keypoints with it (most first), how many each, the place."""
+
+    keypoints: Keypoints
+    width: int
+    height: int
+    candidates: np.ndarray
+    inliers: np.ndarray
+    place: np.ndarray
 
 
 class PictureMatcher:
@@ -99,7 +112,7 @@ class PictureMatcher:
         self.last_compass: float | None = None  # the last searched picture's best compass distance
         self._last_verified: np.ndarray | None = None  # its verified place, once computed
         self._verified_last = False
-        self._verified_by = None  # the last verified picture's keypoints, size, verifying candidates, place
+        self._verified_by: Verification | None = None  # how the last verified picture was placed
         self._weighted = weighted_appearances(model.appearances, model)
         self._weighted_sq = np.einsum("ij,ij->i", self._weighted, self._weighted)
 
@@ -203,7 +216,8 @@ class PictureMatcher:
             return None
         poses = self.turned(appearance, candidates[enough])
         place = best_matches_place(poses, inliers[enough].astype(np.float64), sigma)
-        self._verified_by = (keypoints, picture.shape[1], picture.shape[0], candidates[enough], inliers[enough], place)
+        self._verified_by = Verification(keypoints, picture.shape[1], picture.shape[0], candidates[enough],
+                                         inliers[enough], place)
         return place
 
     def along_view_fix(self, within_rad: float = math.radians(25.0)) -> tuple[float, float] | None:
@@ -240,7 +254,7 @@ class PictureMatcher:
     @property
     def verified_inliers(self) -> int:
         """The most keypoints the last verified picture shared with a training picture (0: none)."""
-        return 0 if self._verified_by is None else int(self._verified_by[4][0])
+        return 0 if self._verified_by is None else int(self._verified_by.inliers[0])
 
     @property
     def placed_by_keypoints(self) -> np.ndarray | None:

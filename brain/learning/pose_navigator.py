@@ -12,14 +12,8 @@
         outcome = robot.do(choice.name)
         navigator.report(choice.name, outcome)
 
-Localization is appearance-based Monte Carlo localization (Dellaert, Fox, Burgard & Thrun 1999) on
-the map's pictures: particles are poses in the map frame; the odometry between two pictures (or,
-without odometry, the reported action's typical motion) moves them with noise; each picture's
-nearest training appearances weigh them by how close they lie to where those pictures were taken
-(and, when those agree poorly, where its keypoints place it, along the view too: ``along_view``). A
-look-alike elsewhere wins nothing unless the odometry agrees, and a few particles are drawn afresh
-from the matches at every step so that a wrong belief recovers (sensor resetting, Lenser & Veloso
-2000); about to stop, the picture's keypoints must agree.
+Localization is appearance-based Monte Carlo localization on the map's pictures
+(``pose_localizer``); about to stop, the picture's keypoints must agree (``goal_keypoints``).
 
 Planning is value iteration over a fine lattice of poses (``pose_planner``); the action is the
 believed pose's best (with ``qmdp``: over the particles' action values, weighed), epsilon-greedily.
@@ -40,14 +34,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brain.learning.along_view import along_likelihood
 from brain.learning.errors import LearningError
 from brain.learning.goal_cells import GoalCells, robot_steps
 from brain.learning.goal_keypoints import GoalKeypoints
 from brain.learning.picture_matcher import PictureMatcher
 from brain.learning.policy import choose_action
-from brain.learning.pose_belief import ParticleFilter, PoseEstimate, bump_likelihood, match_likelihood, motion_sigma
-from brain.learning.pose_graph import compose, relative
+from brain.learning.pose_belief import PoseEstimate
+from brain.learning.pose_localizer import PoseLocalizer
 from brain.learning.pose_model import PoseModel
 from brain.learning.pose_planner import FreeSpace, LatticePlanner, lattice_for
 from brain.learning.visual_homing import KeypointHoming, goal_ahead
@@ -68,9 +61,8 @@ class PoseNavigator:
     """Localize on a ``PoseModel`` and act towards a goal pose.
 
     ``particles``: filter size; ``matches``: training appearances consulted per picture; ``place_sigma_mm`` /
-    ``place_sigma_deg``: how far from a matching training picture's pose the robot may stand; ``motion_fraction``
-    and ``motion_floor_mm`` / ``motion_floor_deg``: odometry noise of one action; ``resetting``: share of particles
-    drawn afresh from the matches each step; ``arrive_mm`` / ``arrive_deg`` / ``arrive_confidence``: when a goal
+    ``place_sigma_deg``, ``motion_fraction``, ``motion_floor_mm`` / ``motion_floor_deg``, ``resetting`` and
+    ``along_sigma_mm``: see ``PoseLocalizer``; ``arrive_mm`` / ``arrive_deg`` / ``arrive_confidence``: when a goal
     pose counts as reached (``picture_arrive_mm`` / ``picture_arrive_deg`` for a goal picture, whose own match then
     judges the heading; ``close_compass`` / ``close_arrive_mm``: see ``at_goal``); ``goal_match``: how close (in
     same-spot scales) the picture must be to the goal picture; ``goal_hypotheses``: goal places one goal picture may
@@ -81,11 +73,10 @@ class PoseNavigator:
     (``PictureMatcher.verified_place``), and localize so (``keypoint_compass``, ``keypoint_share``:
     ``PictureMatcher.find``), and check a stop so (``GoalKeypoints``: ``verify_stop_mm``, ``keypoint_arrive_mm``;
     ``keypoint_home`` with ``home_depth_mm``, ``home_scale``, ``home_turn_deg`` and ``home_camera_turn``:
-    ``KeypointHoming``, ``GoalKeypoints``), and a verified picture's place along its view weighs the particles so
-    within ``along_sigma_mm`` (0: not; ``PictureMatcher.along_view_fix``), and a stop may look from across the goal
-    place first (``goal_cells``: ``GoalCells``' patience in actions, 0: not); ``qmdp``: choose on the whole belief;
-    ``learn``: bumps block the plan (when the belief holds ``learn_confidence`` near its pose; for ``reopen_after``
-    actions: ``LatticePlanner``); the rest as in ``Navigator``.
+    ``KeypointHoming``, ``GoalKeypoints``), and a stop may look from across the goal place first (``goal_cells``:
+    ``GoalCells``' patience in actions, 0: not); ``qmdp``: choose on the whole belief; ``learn``: bumps block the
+    plan (when the belief holds ``learn_confidence`` near its pose; for ``reopen_after`` actions:
+    ``LatticePlanner``); the rest as in ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -113,10 +104,7 @@ class PoseNavigator:
             raise LearningError("the model has no action the robot may choose")
         self.model, self.epsilon, self.planner = model, float(epsilon), planner
         self.rng = rng if rng is not None else np.random.default_rng()
-        self.filter = ParticleFilter(int(particles), self.rng)
         self.place_sigma = np.array([place_sigma_mm, math.radians(place_sigma_deg)])
-        self.motion_fraction, self.resetting = float(motion_fraction), float(resetting)
-        self.motion_floor = np.array([motion_floor_mm, math.radians(motion_floor_deg)])
         self.arrive_pose = np.array([arrive_mm, math.radians(arrive_deg)])
         self.arrive_picture = np.array([picture_arrive_mm, math.radians(picture_arrive_deg)])
         self.arrive = self.arrive_pose
@@ -128,7 +116,7 @@ class PoseNavigator:
         self.close_arrive_mm = float(close_arrive_mm)
         self.home_zoom, self.home_moves, self.strict_goal = float(home_zoom), int(home_moves), float(strict_goal)
         self._homed, self._homing, self._strict = 0, False, False  # homing moves made, one due; a strict goal
-        self._refuted, self.along_sigma_mm = False, float(along_sigma_mm)  # _refuted: the keypoints refuted a stop
+        self._refuted = False  # the keypoints refuted a stop
         self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness,
                                        bool(search_by_compass), localize_sigma, compass_rows, localize_rows,
                                        verify_goal, keypoint_compass, keypoint_share, self.place_sigma)
@@ -142,13 +130,14 @@ class PoseNavigator:
         cell_mm, headings = lattice_for(model.motions)
         self.planner_model = LatticePlanner(FreeSpace(model.poses, [model.paths()], cell_mm), model.motions,
                                             self._selectable, headings, discount, goal_value, int(reopen_after))
+        self.localizer = PoseLocalizer(self.pictures, self.rng, particles, self.place_sigma, motion_fraction,
+                                       np.array([motion_floor_mm, math.radians(motion_floor_deg)]), resetting,
+                                       along_sigma_mm, self.planner_model.free.is_free)
+        self.filter = self.localizer.filter
         self.goal_pose: np.ndarray | None = None
         self._goals: np.ndarray | None = None
         self._estimate: PoseEstimate | None = None
-        self._last_odom: np.ndarray | None = None
-        self._pending_motion, self._pending_blocked = np.zeros(3), False
         self._reported: int | None = None
-        self._bumped: np.ndarray | None = None  # the typical motion of a drive that ended blocked
         self.last_outcome: str | None = None
 
     # ------------------------------------------------------------------ goal
@@ -245,30 +234,8 @@ class PoseNavigator:
     def observe_features(self, appearance: np.ndarray, odom_pose=None, picture=None) -> PoseEstimate:
         """A filter step on a picture's appearance (``picture``: for keypoints) and odometry (x_mm, y_mm, theta_deg)."""
         odom = None if odom_pose is None else np.array([odom_pose[0], odom_pose[1], math.radians(odom_pose[2])])
-        if not self.filter.empty:
-            if odom is not None and self._last_odom is not None:
-                motion = relative(self._last_odom, odom)
-            else:
-                motion = self._pending_motion
-            self.filter.move(motion, motion_sigma(motion, self.motion_floor, self.motion_fraction,
-                                                  self._pending_blocked))
-        poses, weights, best = self.pictures.find(appearance, near=None if self.filter.empty else self.filter.poses,
-                                                  picture=picture)
-        if self.filter.empty:
-            self.filter.reset(poses, weights, self.place_sigma[0], self.place_sigma[1])
-        elif self._bumped is not None:
-            self.filter.weigh(bump_likelihood(self.filter.poses, self._bumped, self.planner_model.free.is_free))
-        self.filter.weigh(match_likelihood(self.filter.poses, poses, weights, self.place_sigma))
-        if self.along_sigma_mm and (fix := self.pictures.along_view_fix()) is not None:
-            self.filter.weigh(along_likelihood(self.filter.poses, *fix, self.along_sigma_mm))
-        self.filter.resample_if_needed()
-        if self.resetting > 0:
-            share = self.resetting * min(1.0, float(weights.max()))  # a verified place weighs more than 1
-            self.filter.replace(share, lambda n: self.filter.draw_from(poses, weights, n, *self.place_sigma))
-        self._last_odom, self._pending_motion, self._pending_blocked, self._bumped = odom, np.zeros(3), False, None
+        pose, confidence, best = self.localizer.step(appearance, odom, picture)
         self._refuted = False
-        pose = self.filter.estimate(*self.place_sigma)
-        confidence = self.filter.mass_near(pose, 2 * self.place_sigma[0], math.radians(45.0))
         state = int(self.planner_model.states_of(pose[None])[0])
         self._reported = None
         self._estimate = PoseEstimate(tuple(float(v) for v in pose), confidence, state, best)
@@ -280,8 +247,7 @@ class PoseNavigator:
     def observe_true_pose(self, pose) -> PoseEstimate:
         """The oracle: the robot's true map pose (x_mm, y_mm, theta_rad) instead of a picture."""
         pose = np.asarray(pose, dtype=np.float64)
-        self.filter.poses = np.repeat(pose[None], self.filter.count, axis=0)
-        self.filter.weights = np.full(self.filter.count, 1.0 / self.filter.count)
+        self.localizer.hold(pose)
         state = int(self.planner_model.states_of(pose[None])[0])
         self._reported = None
         self._estimate = PoseEstimate(tuple(float(v) for v in pose), 1.0, state, 0.0)
@@ -339,14 +305,9 @@ class PoseNavigator:
         names = self.model.actions
         blocked = str(outcome) in BLOCKED_OUTCOMES
         index = self._reported = names.index(action) if action in names else None
-        motion = None if index is None else self.model.motions[index]
-        if motion is not None and np.all(np.isfinite(motion)) and not blocked:
-            self._pending_motion = compose(self._pending_motion, motion)
-        self._pending_blocked = self._pending_blocked or blocked or index is None
+        self.localizer.moved(None if index is None else self.model.motions[index], blocked)
         if blocked and self._homing:
             self._homed = self.home_moves  # the way to the goal picture's spot is not free from here
-        if blocked and motion is not None and math.hypot(*motion[:2]) > 0:
-            self._bumped = np.nan_to_num(motion)
         if (blocked and self.learn and index is not None and self._selectable[index]
                 and self._estimate.state >= 0 and self._estimate.confidence >= self.learn_confidence):
             self.planner_model.block(self._estimate.state, index)
@@ -356,8 +317,8 @@ class PoseNavigator:
         self.last_outcome = str(outcome)
 
     def forget_position(self) -> None:
-        self.filter.poses, self.filter.weights = np.zeros((0, 3)), np.zeros(0)
-        self._estimate = self._last_odom = self._reported = self._bumped = None
+        self.localizer.forget()
+        self._estimate = self._reported = None
 
     # ------------------------------------------------------------------ internals
     def _goal_ahead(self) -> bool:
