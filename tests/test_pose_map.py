@@ -249,12 +249,14 @@ def test_a_loop_closed_after_the_odometry_drifted_past_the_gate_bends_the_path_s
     second_lap = len(truth) // 2  # truly back at the first picture's pose
     drift = relative(data.odometry[0], data.odometry[second_lap])
     assert math.hypot(drift[0], drift[1]) > 2 * MapSettings().gate_mm
-    closed = build_pose_map(data)
-    never = build_pose_map(data, MapSettings(loop_votes=10 ** 6))  # no vote may close a loop
+    never = build_pose_map(data, MapSettings(loop_votes=10 ** 6, global_guess=False))  # no vote may close a loop
     assert trajectory_error(never.poses, truth).rmse_mm > 1000.0
-    assert trajectory_error(closed.poses, truth).rmse_mm < 0.1 * trajectory_error(never.poses, truth).rmse_mm
-    aligned = compose(_alignment(closed.poses, truth), closed.poses)
-    assert math.hypot(*(aligned[second_lap, :2] - truth[second_lap, :2])) < 150.0
+    # Closed by the placement's vote, by the global guess over every match, and by both (the default).
+    for closed in (build_pose_map(data, MapSettings(global_guess=False)),
+                   build_pose_map(data, MapSettings(loop_votes=10 ** 6)), build_pose_map(data)):
+        assert trajectory_error(closed.poses, truth).rmse_mm < 0.1 * trajectory_error(never.poses, truth).rmse_mm
+        aligned = compose(_alignment(closed.poses, truth), closed.poses)
+        assert math.hypot(*(aligned[second_lap, :2] - truth[second_lap, :2])) < 150.0
 
 
 def test_the_belief_action_values_weigh_each_particles_plan_by_its_weight():

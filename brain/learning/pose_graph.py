@@ -142,7 +142,7 @@ def relax(poses: np.ndarray, factors: Factors, fixed=(0,), cauchy_scale: float =
         H = (JtW @ J).tocsc()
         g = JtW @ e.ravel()
         H = H + sp.identity(H.shape[0], format="csc") * 1e-9
-        step = _solve_spd(H, -g)
+        step = solve_spd(H, -g)
         candidate = poses.copy()
         scale = 1.0
         accepted = False
@@ -163,7 +163,7 @@ def relax(poses: np.ndarray, factors: Factors, fixed=(0,), cauchy_scale: float =
     return RelaxResult(poses, done, before, current, weights[factors.robust] > 0.5)
 
 
-def _solve_spd(H: sp.csc_matrix, rhs: np.ndarray) -> np.ndarray:
+def solve_spd(H: sp.csc_matrix, rhs: np.ndarray) -> np.ndarray:
     """x with H x = rhs for a sparse symmetric positive definite H."""
     factor = spla.splu(H, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
     return factor.solve(rhs)

@@ -25,9 +25,15 @@ RatSLAM's experience map and SPTM's graph of observations:
    vote of at least ``loop_votes`` agreeing matches instead (a loop closed; the
    global relaxation then bends the path since).
 4. **Relaxation.** One pose graph of every placed picture (odometry factors,
-   Cauchy-robust loop closures) relaxed globally, then again after gating the
-   matches on the relaxed poses (``relax_passes``; the later passes start at an
-   optimum and take ``regate_iterations`` steps): heading drift is corrected by
+   Cauchy-robust loop closures). Its first guess is global (``pose_guess``:
+   headings from every factor's turn, then positions, each a linear problem,
+   false matches weighed out by graduated non-convexity), read against each
+   segment's odometry carried rigidly to where the placement put it; it is
+   relaxed on the matches the guess kept, then again after gating every match
+   on the relaxed poses (``relax_passes``; the later passes start at an
+   optimum and take ``regate_iterations`` steps). The placement alone bends
+   where a long drifted stretch met a loop, and Gauss-Newton from there treats
+   the closures that would unbend it as outliers. Heading drift is corrected by
    the loop closures, never by assuming that a commanded turn was exact.
 
 Everything is in mm and radians; headings counter-clockwise from +x.
@@ -44,6 +50,7 @@ import numpy as np
 from brain.learning.errors import LearningError
 from brain.learning.place_recognition import AppearanceSettings, compass_pairs, matching_part, nearest
 from brain.learning.pose_graph import GAUSS_NEWTON_STEPS, Factors, compose, inverse, relative, relax, wrap
+from brain.learning.pose_guess import initial_guess
 
 Report = Callable[[str], None]
 
@@ -86,6 +93,7 @@ class MapSettings:
     relax_passes: int = 2  # global relaxations, the matches gated again before each
     regate_iterations: int = 2  # Gauss-Newton steps of each relaxation after the first (it starts at an optimum)
     loop_votes: int = 6  # agreeing matches that move a window off its drifted odometry (a loop closed)
+    global_guess: bool = True  # relax from headings-then-positions over every match (pose_guess), not the placement
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -363,23 +371,49 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
     sigmas = odometry_sigmas(steps, data.blocked[consecutive], settings)
     both = placed[mi] & placed[mj]
     mi, mj, turn = mi[both], mj[both], turn[both]
+
+    def graph(use: np.ndarray) -> Factors:
+        factors = Factors()
+        factors.add(local[consecutive], local[consecutive + 1], steps, sigmas, robust=False)
+        factors.add(local[mj[use]], local[mi[use]], _same_place(turn[use]), _same_place_sigma(settings), robust=True)
+        return factors
+
     current = poses[rows].copy()
+    fixed = (int(local[anchor]),)
     iterations = 0
+    if settings.global_guess and len(mi):
+        # The placement's drifted stretches would hold Gauss-Newton in a bent
+        # minimum: start from the global guess over every match, relax on the
+        # matches it kept, then gate them all again below.
+        reference = _segments_rigid(data, poses, rows)
+        guess = initial_guess(reference, graph(np.ones(len(mi), dtype=bool)), fixed=fixed)
+        result = relax(guess.poses, graph(guess.inlier), fixed=fixed)
+        current, iterations = result.poses, result.iterations
     kept = np.zeros((0, 2), dtype=np.int64)
     for done in range(settings.relax_passes):
         gate = _gate(current[local[mi]], current[local[mj]], settings)
-        factors = Factors()
-        factors.add(local[consecutive], local[consecutive + 1], steps, sigmas, robust=False)
-        factors.add(local[mj[gate]], local[mi[gate]], _same_place(turn[gate]), _same_place_sigma(settings),
-                    robust=True)
         steps_allowed = GAUSS_NEWTON_STEPS if done == 0 else settings.regate_iterations
-        result = relax(current, factors, fixed=(int(local[anchor]),), iterations=steps_allowed)
+        result = relax(current, graph(gate), fixed=fixed, iterations=steps_allowed)
         current = result.poses
         iterations += result.iterations
         kept = np.stack([mi[gate][result.inlier], mj[gate][result.inlier]], axis=1)
     out = poses.copy()
     out[rows] = current
     return out, kept, iterations
+
+
+def _segments_rigid(data: MapInput, poses: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """The poses of ``rows`` with each segment's odometry carried rigidly to where
+    its first placed picture lies: the global guess reads every turn against
+    these, and odometry drifts smoothly, while the placement jumps where a vote
+    moved a window."""
+    out = np.empty((len(rows), 3))
+    segment = data.segment[rows]
+    for s in np.unique(segment):
+        mine = np.flatnonzero(segment == s)
+        first = rows[mine[0]]
+        out[mine] = compose(compose(poses[first], inverse(data.odometry[first])), data.odometry[rows[mine]])
+    return out
 
 
 def _gate(a: np.ndarray, b: np.ndarray, settings: MapSettings) -> np.ndarray:
