@@ -5,8 +5,8 @@ import math
 import numpy as np
 
 from brain.learning.map_quality import trajectory_error
-from brain.learning.pose_graph import Factors, compose, relative, relax
-from brain.learning.pose_guess import initial_guess
+from brain.learning.pose_graph import Factors, compose, relative, relax, wrap
+from brain.learning.pose_guess import headings_in_order, initial_guess
 
 SIDE_STEPS = 8  # a lap is a 4 x 4 m square of 500 mm moves and left turns
 
@@ -95,3 +95,23 @@ def test_fixed_poses_stay_and_an_unconnected_part_keeps_the_reference():
     # the connected half follows its factors: the truth, carried to where pose 0 is held
     expected = compose(reference[0], relative(truth[0], truth[:half]))
     np.testing.assert_allclose(guess.poses[:half, :2], expected[:, :2], atol=1.0)
+
+
+def test_headings_walked_in_order_keep_the_compass_that_odometry_loses():
+    """Ten laps, odometry's turns 6 deg off each: its heading drifts up to 105
+    deg from the truth; walked in order and corrected by the matches with the first lap, it
+    stays within a few degrees, also where false matches join pictures facing
+    half and a quarter turn apart."""
+    truth, odometry = _laps(laps=10, seed=1)
+    n = len(truth)
+    turn = np.zeros(n)
+    turn[1:] = relative(odometry[:-1], odometry[1:])[:, 2]
+    factors = _graph(truth, odometry, false_pairs=[(40, 200, 0.0), (76, 300, 0.0)])
+    robust = factors.robust
+    walked = headings_in_order(odometry[:, 2], np.arange(n) > 0, turn, np.full(n, math.radians(6.0)),
+                               factors.a[robust], factors.b[robust], factors.z[robust, 2], math.radians(6.0),
+                               start_sigma=0.0)
+    odometry_error = np.abs(wrap(odometry[:, 2] - truth[:, 2]))
+    walked_error = np.abs(wrap(walked - truth[:, 2]))
+    assert odometry_error.max() > math.radians(90.0)
+    assert walked_error.max() < math.radians(15.0) and np.median(walked_error) < math.radians(3.0)

@@ -22,7 +22,12 @@ out of the positions.
 
 The reference poses serve only to unwrap the turns (each factor's turn is read
 within half a turn of the reference's) and to hold parts of the graph that no
-kept factor connects to the fixed pose.
+kept factor connects to the fixed pose. Odometry alone is a poor reference
+after thousands of turns (each errs by a few degrees, and the errors add up to
+more than half a turn between two visits of one place): ``headings_in_order``
+walks the pictures in order instead, each one's heading its predecessor's plus
+odometry's turn, corrected by its matches with pictures walked before, as a
+robot keeps its compass by the places it knows.
 """
 
 from __future__ import annotations
@@ -90,6 +95,43 @@ def initial_guess(reference: np.ndarray, factors: Factors, fixed=(0,), scale: fl
     poses[free, :2] += correction.reshape(-1, 2)
     poses[:, 2] = wrap(theta)
     return Guess(poses, (weights > 0.5)[robust])
+
+
+def headings_in_order(theta: np.ndarray, follows: np.ndarray, turn: np.ndarray, turn_sigma: np.ndarray,
+                      a: np.ndarray, b: np.ndarray, z: np.ndarray, z_sigma: float, start_sigma: float,
+                      gate: float = 3.0) -> np.ndarray:
+    """Headings (N,) walked in picture order: where ``follows[k]``, picture k's
+    is picture k-1's plus ``turn[k]`` (standard deviation ``turn_sigma[k]``);
+    elsewhere it keeps ``theta[k]``, within ``start_sigma``. Then the matches
+    (a, b, z: theta_b - theta_a = z, each within ``z_sigma``) that join picture
+    k to one walked before and agree within ``gate`` standard deviations move it
+    by their median disagreement, weighed as a Kalman filter weighs it."""
+    n = len(theta)
+    heading = np.asarray(theta, dtype=np.float64).copy()
+    variance = np.full(n, start_sigma ** 2)
+    later, earlier = np.maximum(a, b), np.minimum(a, b)
+    # Seen from the later picture: its heading should be the earlier one's plus this.
+    offset = np.where(b == later, z, -z)
+    order = np.argsort(later, kind="stable")
+    later, earlier, offset = later[order], earlier[order], offset[order]
+    bounds = np.searchsorted(later, np.arange(n + 1))
+    for k in range(n):
+        if k and follows[k]:
+            heading[k] = heading[k - 1] + turn[k]
+            variance[k] = variance[k - 1] + turn_sigma[k] ** 2
+        low, high = bounds[k], bounds[k + 1]
+        if high == low:
+            continue
+        others = earlier[low:high]
+        disagreement = wrap(heading[others] + offset[low:high] - heading[k])
+        agreeing = np.abs(disagreement) <= gate * np.sqrt(variance[k] + variance[others] + z_sigma ** 2)
+        if not agreeing.any():
+            continue
+        measured = float(np.median(variance[others][agreeing])) + z_sigma ** 2 / int(agreeing.sum())
+        gain = variance[k] / (variance[k] + measured)
+        heading[k] += gain * float(np.median(disagreement[agreeing]))
+        variance[k] *= 1.0 - gain
+    return heading
 
 
 def _geman_mcclure(squared: np.ndarray, scale: float, width: float) -> np.ndarray:

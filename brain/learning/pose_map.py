@@ -50,7 +50,7 @@ import numpy as np
 from brain.learning.errors import LearningError
 from brain.learning.place_recognition import AppearanceSettings, compass_pairs, matching_part, nearest
 from brain.learning.pose_graph import GAUSS_NEWTON_STEPS, Factors, compose, inverse, relative, relax, wrap
-from brain.learning.pose_guess import initial_guess
+from brain.learning.pose_guess import headings_in_order, initial_guess
 
 Report = Callable[[str], None]
 
@@ -386,6 +386,14 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
         # minimum: start from the global guess over every match, relax on the
         # matches it kept, then gate them all again below.
         reference = _segments_rigid(data, poses, rows)
+        follows = np.zeros(len(rows), dtype=bool)
+        turns = np.zeros(len(rows))
+        turn_sigmas = np.zeros(len(rows))
+        follows[local[consecutive + 1]] = True
+        turns[local[consecutive + 1]] = steps[:, 2]
+        turn_sigmas[local[consecutive + 1]] = sigmas[:, 2]
+        reference[:, 2] = headings_in_order(reference[:, 2], follows, turns, turn_sigmas, local[mj], local[mi], turn,
+                                            math.radians(settings.same_place_deg), math.radians(settings.vote_deg))
         guess = initial_guess(reference, graph(np.ones(len(mi), dtype=bool)), fixed=fixed)
         result = relax(guess.poses, graph(guess.inlier), fixed=fixed)
         current, iterations = result.poses, result.iterations
