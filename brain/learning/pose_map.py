@@ -28,7 +28,8 @@ RatSLAM's experience map and SPTM's graph of observations:
    Cauchy-robust loop closures). Its first guess is global (``pose_guess``:
    headings from every factor's turn, then positions, each a linear problem,
    false matches weighed out by graduated non-convexity), read against each
-   segment's odometry carried rigidly to where the placement put it; it is
+   segment's odometry carried rigidly to where the placement put it, its
+   headings walked in picture order and kept by the matches; it is
    relaxed on the matches the guess kept, then again after gating every match
    on the relaxed poses (``relax_passes``; the later passes start at an
    optimum and take ``regate_iterations`` steps). The placement alone bends
