@@ -63,13 +63,16 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
                    test_world: str | None, clusters: str, method: str, pca: int, seed: int,
                    dataset: Path | None = None, goal_tolerance: float = 0.0,
                    pose_options: dict | None = None, model: Path | None = None,
-                   console: ExperimentConsole = ExperimentConsole(), workers: int = 1) -> dict:
+                   console: ExperimentConsole = ExperimentConsole(), workers: int = 1,
+                   map_from_truth: bool = False) -> dict:
     """Train (unless ``dataset`` or ``model`` is given: reuse it), process (unless
     ``model`` is given), navigate every scenario ``runs`` times per planner in
     ``methods`` (in ``workers`` processes, each a fixed share of the runs:
-    ``brain.navigation_pool``); show the tables and the scoreboard on ``console``."""
+    ``brain.navigation_pool``); show the tables and the scoreboard on ``console``.
+    ``map_from_truth``: the pose map is where the simulator says the pictures were
+    taken (``map_report.truth_as_map``), the ceiling of mapping."""
     from brain.learning.states import estimate_cluster_count
-    from brain.map_report import describe_pose_map, map_truth, world_to_map
+    from brain.map_report import describe_pose_map, map_truth, truth_as_map, world_to_map
     from brain.processing import ProcessOptions, ProcessSummary, build_model
     from brain.model_store import save_model, save_pose_model
     from brain.processing import build_pose_model
@@ -118,7 +121,8 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     w2m = None
     if {"pose-map", "oracle"} & set(methods):
         began = time.perf_counter()
-        pose_model = build_pose_model(datasets, options, progress=console.progress, report=console.note)
+        pose_model = build_pose_model(datasets, options, progress=console.progress, report=console.note,
+                                      map_from=truth_as_map if map_from_truth else None)
         save_pose_model(model_folder, pose_model)
         timings["pose_map_s"] = time.perf_counter() - began
         truth = map_truth(pose_model)

@@ -10,8 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+from brain.learning.errors import LearningError
 from brain.learning.map_quality import align_rigid
 from brain.learning.pose_graph import inverse
+from brain.learning.pose_map import PoseMapResult
 
 
 def map_truth(model) -> tuple[np.ndarray, np.ndarray] | None:
@@ -19,8 +21,13 @@ def map_truth(model) -> tuple[np.ndarray, np.ndarray] | None:
     truth.csv files the simulator wrote beside each dataset, and the mask of the
     pictures found there; None if fewer than three are (no dataset has truth).
     Read it once and hand it to ``describe_pose_map`` and ``world_to_map``."""
+    return pictures_truth(model.pictures)
+
+
+def pictures_truth(pictures) -> tuple[np.ndarray, np.ndarray] | None:
+    """``map_truth`` of pictures given by their paths (dataset/pictures/NAME)."""
     truths: dict[str, tuple[float, float, float]] = {}
-    for folder in {str(Path(p).parent.parent) for p in model.pictures}:
+    for folder in {str(Path(p).parent.parent) for p in pictures}:
         path = Path(folder) / "truth.csv"
         if not path.is_file():
             continue
@@ -28,11 +35,26 @@ def map_truth(model) -> tuple[np.ndarray, np.ndarray] | None:
             for row in csv.DictReader(handle):
                 truths[str(Path(folder) / row["picture"])] = (
                     float(row["true_x_mm"]), float(row["true_y_mm"]), math.radians(float(row["true_theta_deg"])))
-    found = np.array([p in truths for p in model.pictures])
+    found = np.array([p in truths for p in pictures], dtype=bool)
     if found.sum() < 3:  # too few to align a map on
         return None
-    poses = np.array([truths.get(p, (np.nan, np.nan, np.nan)) for p in model.pictures])
+    poses = np.array([truths.get(p, (np.nan, np.nan, np.nan)) for p in pictures])
     return poses, found
+
+
+def truth_as_map(data, pictures) -> PoseMapResult:
+    """The experimenter's map (``brain benchmark navigation --map-from-truth``):
+    every picture where the simulator says it was taken, instead of where the
+    pictures and odometry put it, so that what fails on it is localization or
+    planning, not the map (as the oracle row leaves out localization). Pictures
+    without truth are left out of the map; LearningError if none has any."""
+    truth = pictures_truth(pictures)
+    if truth is None:
+        folders = sorted({str(Path(p).parent.parent) for p in pictures})
+        raise LearningError(f"{', '.join(folders)}: no truth.csv beside the dataset (the simulator writes one): "
+                            "a map from the truth needs a simulated dataset")
+    poses, found = truth
+    return PoseMapResult(np.where(found[:, None], poses, 0.0), found, np.zeros((0, 2), dtype=np.int64), 0, 0)
 
 
 _READ = object()  # "read the truth files yourself"
@@ -44,9 +66,12 @@ def describe_pose_map(model, truth=_READ) -> dict:
 
     provenance = model.provenance
     report = {"pictures": provenance.get("pictures"), "placed": provenance.get("placed"),
-              "loop_closures": provenance.get("loop_closures"), "segments": provenance.get("segments")}
+              "loop_closures": provenance.get("loop_closures"), "segments": provenance.get("segments"),
+              "map_from": provenance.get("map_from", "pictures")}
     line = (f"{report['placed']} of {report['pictures']} pictures placed ({report['segments']} odometry segments), "
             f"{report['loop_closures']} loop closures")
+    if report["map_from"] == "truth":
+        line = f"made from the simulator's truth, not the pictures: {report['placed']} of {report['pictures']} pictures"
     truth = map_truth(model) if truth is _READ else truth
     if truth is not None:
         poses, found = truth

@@ -36,8 +36,8 @@ from brain.learning.errors import LearningError
 from brain.learning.model import Model
 from brain.learning.phog import PhogSettings
 from brain.learning.place_recognition import AppearanceSettings, phog_part, same_spot_distance, thumbnail_part
-from brain.learning.pose_map import (MapInput, MapSettings, action_motions, build_pose_map, dead_reckoning,
-                                     segments_of)
+from brain.learning.pose_map import (MapInput, MapSettings, PoseMapResult, action_motions, build_pose_map,
+                                     dead_reckoning, segments_of)
 from brain.learning.pose_model import PoseModel
 from brain.learning.states import METHODS, cluster_states, count_lattice_poses, estimate_cluster_count
 from brain.learning.transitions import TransitionCounts
@@ -285,8 +285,11 @@ class PoseMapOptions:
 
 def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
                      pose_options: PoseMapOptions = PoseMapOptions(),
-                     progress: Progress | None = None, report: Report | None = None) -> PoseModel:
-    """Appearances, odometry segments and the relaxed pose map of ``datasets``."""
+                     progress: Progress | None = None, report: Report | None = None,
+                     map_from: Callable[[MapInput, list[str]], PoseMapResult] | None = None) -> PoseModel:
+    """Appearances, odometry segments and the relaxed pose map of ``datasets``;
+    ``map_from(data, picture paths)``, if given, makes the map instead (the
+    experimenter's ``map_report.truth_as_map``)."""
     progress = progress or no_progress
     records, appearances, kept = _described(datasets, pose_options.appearance, "appearances", options,
                                             progress, report)
@@ -318,8 +321,11 @@ def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
         report(f"{int(np.count_nonzero(~moving))} pictures come without odometry: placed by the actions' "
                f"typical motions" + (f" (unknown for {', '.join(unknown)}: taken as no motion)" if unknown else ""))
     data = MapInput(appearances, odometry, segment, taken, blocked | ~moving, pose_options.appearance)
-    with progress("pose map (place recognition, placement, relaxation)", len(segment)) as advance:
-        result = build_pose_map(data, pose_options.map_settings, report=report, progress=advance)
+    if map_from is not None:
+        result = map_from(data, [os.fspath(r.picture_path) for r in kept_records])
+    else:
+        with progress("pose map (place recognition, placement, relaxation)", len(segment)) as advance:
+            result = build_pose_map(data, pose_options.map_settings, report=report, progress=advance)
     placed = result.placed
     closures = result.loop_closures
     looks = pose_options.appearance
@@ -336,6 +342,7 @@ def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
         "pictures": int(len(kept_records)), "placed": int(placed.sum()), "segments": int(segment.max() + 1),
         "without_odometry": int(np.count_nonzero(~moving)),
         "candidate_matches": int(result.candidate_matches), "loop_closures": int(len(closures)),
+        "map_from": "pictures" if map_from is None else "truth",
         "picture_size_px": _picture_size(kept_records[0]),
     }
     return PoseModel(appearance=pose_options.appearance, map_settings=pose_options.map_settings,

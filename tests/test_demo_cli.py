@@ -4,6 +4,7 @@ every scenario start once per planner, the tables, the trail pictures and the JS
 import json
 
 import cv2
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -55,3 +56,36 @@ def test_benchmark_navigation_end_to_end(tmp_path):
 
     for method in ("random", "oracle", "pose-map"):
         assert runs_of(rerun["runs"], method) == runs_of(runs, method)
+
+    # the map from the simulator's truth: the same dataset, every picture where it was taken
+    truthful = CliRunner().invoke(benchmark, [
+        "navigation", "--config", str(config), "--runs", "1", "--out", str(tmp_path / "truthful"),
+        "--dataset", str(out / "dataset"), "--planner", "oracle", "--method", "kmeans", "--map-from-truth",
+        "--json", str(tmp_path / "truthful.json"), "--workers", "1",
+    ], catch_exceptions=False)
+    assert truthful.exit_code == 0, truthful.output
+    assert "made from the simulator's truth" in truthful.output
+    mapped = json.loads((tmp_path / "truthful.json").read_text())["pose_map"]
+    assert mapped["map_from"] == "truth" and mapped["placed"] == summary["pose_map"]["placed"]
+    assert mapped["ate_rmse_mm"] < 1e-6 and summary["pose_map"]["ate_rmse_mm"] > 1.0
+
+    refused = CliRunner().invoke(benchmark, [
+        "navigation", "--config", str(config), "--out", str(tmp_path / "refused"), "--model", str(out / "model"),
+        "--map-from-truth"])
+    assert refused.exit_code == 2 and "--map-from-truth and --model" in refused.output
+
+
+def test_a_map_from_the_truth_needs_a_dataset_with_truth(tmp_path):
+    from brain.learning.errors import LearningError
+    from brain.map_report import truth_as_map
+
+    (tmp_path / "day" / "pictures").mkdir(parents=True)
+    with pytest.raises(LearningError, match="no truth.csv beside the dataset"):
+        truth_as_map(None, [str(tmp_path / "day" / "pictures" / f"{k:06d}.png") for k in range(5)])
+    (tmp_path / "day" / "truth.csv").write_text(
+        "picture,true_x_mm,true_y_mm,true_theta_deg\n" +
+        "".join(f"pictures/{k:06d}.png,{100.0 * k},{-50.0 * k},90.0\n" for k in range(4)))
+    result = truth_as_map(None, [str(tmp_path / "day" / "pictures" / f"{k:06d}.png") for k in range(5)])
+    assert result.placed.tolist() == [True, True, True, True, False]
+    assert result.poses[3].tolist() == pytest.approx([300.0, -150.0, np.pi / 2])
+    assert len(result.loop_closures) == 0
