@@ -80,15 +80,19 @@ def method_totals(results: list[RunResult]) -> dict:
 
 
 def write_trails(results: list[RunResult], world, folder: Path) -> list[Path]:
-    """One picture per run, like the thesis's figure 15: the map with the true trail."""
+    """One picture per run, like the thesis's figure 15: the map with the true trail
+    (blue) and, for a method that localizes, where it believed itself at each
+    picture (orange)."""
     from sim.mapview import draw_map
 
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for r in results:
-        image = draw_map(world, trails=[r.trail] if r.trail else ())
+        image = draw_map(world, trails=[t for t in (r.trail, r.beliefs) if t])
         verdict = "reached" if r.success else ("believed" if r.reached else "failed")
         text = f"{r.scenario} {r.start} -> {r.goal} | {r.method} run {r.run} | {verdict}, {r.actions} actions"
+        if r.beliefs:
+            text += " | orange: the belief"
         cv2.putText(image, text, (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
         path = folder / f"{r.scenario}_{r.start}_{r.method}_run{r.run}.png"
         cv2.imwrite(str(path), image)
@@ -101,6 +105,7 @@ def write_results_json(results: list[RunResult], path: Path, extra: dict | None 
     for r in results:
         row = asdict(r)
         trail = row.pop("trail")
+        row.pop("beliefs")  # drawn in the trail picture; the JSON keeps belief_error_mm
         row["final_pose"] = list(trail[-1]) if trail else None  # the truth where it stopped (x_mm, y_mm, theta_deg)
         row["success"] = r.success
         rows.append(row)

@@ -40,6 +40,8 @@ class RunResult:
     trail: list = field(default_factory=list)  # true (x_mm, y_mm, theta_deg) along the run
     localized: list = field(default_factory=list)  # per picture: the belief within 500 mm and 45 deg of the truth
     goal_error: tuple | None = None  # (mm, deg) of the goal pose the navigator took from the goal picture
+    beliefs: list = field(default_factory=list)  # per picture: the belief (x_mm, y_mm, theta_deg) in the world frame
+    belief_error_mm: list = field(default_factory=list)  # per picture: how far the belief lay from the truth
 
     @property
     def success(self) -> bool:
@@ -96,7 +98,14 @@ def navigate_once(session: RobotSession, navigator_factory, scenario: str, start
     return RunResult(scenario, start, goal, method, run, behaviour.status is Status.SUCCESS,
                      error_mm <= AT_GOAL_MM and error_deg <= AT_GOAL_DEG, behaviour.actions_taken,
                      behaviour.elapsed_s, behaviour.reason, error_mm, trail,
-                     list(getattr(tracked, "localized", [])), goal_error)
+                     list(getattr(tracked, "localized", [])), goal_error, *_belief_notes(navigator, tracked))
+
+
+def _belief_notes(navigator, tracked) -> tuple[list, list]:
+    """(beliefs, their errors [mm]) the notebook kept; none for the oracle, whose belief is the truth."""
+    if isinstance(navigator, OracleNavigator) or not isinstance(tracked, TrackedNavigator):
+        return [], []
+    return list(tracked.beliefs), list(tracked.belief_error_mm)
 
 
 def _wait_for_the_whole_second(clock) -> None:
@@ -153,17 +162,23 @@ class OracleNavigator(_PassThrough):
 
 class TrackedNavigator(_PassThrough):
     """The experimenter's notebook: passes everything to the navigator and, after
-    each picture, writes down whether the belief (carried into the world frame)
-    lies within 500 mm and 45 deg of where the robot truly is."""
+    each picture, writes down the belief (carried into the world frame), how far
+    it lies from where the robot truly is, and whether that is within 500 mm and
+    45 deg."""
 
     def __init__(self, navigator, body, map_to_world) -> None:
         super().__init__(navigator, body)
         self.map_to_world = np.asarray(map_to_world, dtype=np.float64)
         self.localized: list[bool] = []
+        self.beliefs: list[tuple[float, float, float]] = []
+        self.belief_error_mm: list[float] = []
 
     def observe(self, image, odom_pose=None):
         estimate = self.navigator.observe(image, odom_pose)
         x, y, theta = compose(self.map_to_world, np.asarray(estimate.pose, dtype=np.float64))
-        error_mm, error_deg = pose_error((x, y, math.degrees(theta)), self.body.true_pose)
+        belief = (float(x), float(y), math.degrees(float(theta)))
+        error_mm, error_deg = pose_error(belief, self.body.true_pose)
+        self.beliefs.append(belief)
+        self.belief_error_mm.append(round(error_mm, 1))
         self.localized.append(bool(error_mm <= AT_GOAL_MM and error_deg <= AT_GOAL_DEG))
         return estimate

@@ -28,6 +28,10 @@ def test_benchmark_navigation_end_to_end(tmp_path):
     runs = json.loads((out / "results.json").read_text())["runs"]
     assert len(runs) == 16  # 4 scenario starts x 4 methods x 1 run
     assert all(r["actions"] <= 6 for r in runs)
+    for r in runs:  # the belief's error at every picture, for the methods that localize on the pose map
+        assert "beliefs" not in r
+        assert len(r["belief_error_mm"]) == (len(r["localized"]) if r["method"] == "pose-map" else 0)
+        assert all((e <= 500.0) >= ok for e, ok in zip(r["belief_error_mm"], r["localized"]))
     trails = sorted((out / "trails").glob("*.png"))
     assert len(trails) == 16 and cv2.imread(str(trails[0])) is not None
     assert (out / "dataset" / "truth.csv").exists()
