@@ -14,6 +14,7 @@ uniformly at random, with the same localization and goal test.
 from __future__ import annotations
 
 from concurrent.futures import Future
+from dataclasses import replace
 from typing import Callable, Protocol
 
 import numpy as np
@@ -132,6 +133,8 @@ class NavigateToGoal(Behaviour):
         choice = self.navigator.next_action()
         name = getattr(choice, "name", choice)
         self.request = self.actions.request(name, self.name, timeout_s=self.timeout_s)
+        if getattr(choice, "rotation_deg", None) is not None:  # a turn squared to the lattice: still the same action
+            self.request = replace(self.request, rotation_deg=float(choice.rotation_deg))
         return Status.RUNNING
 
     def on_result(self, result: ActionResult) -> None:

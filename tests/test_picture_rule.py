@@ -96,3 +96,26 @@ def test_the_recorder_keeps_the_same_rule(tmp_path):
     assert len(records) == 6
     for record, previous in zip(records[1:], brain.results):
         assert record.timestamp_s > previous.ended_s + SETTLE_S
+
+
+def test_navigation_turns_as_far_as_the_navigator_squares_the_turn():
+    clock = ManualClock(10.0)
+    memory = Memory(clock)
+
+    class Squaring:
+        at_goal = False
+
+        def observe(self, image, odom_pose=None):
+            pass
+
+        def next_action(self):
+            return type("Choice", (), {"name": "left", "rotation_deg": 81.5})()
+
+        def report(self, action, outcome):
+            pass
+
+    navigate = NavigateToGoal(memory, clock, Squaring(), ActionSet.thesis(), max_actions=5, max_time_s=100.0,
+                              timeout_s=10.0, settle_s=0.0)
+    frame(memory, clock, 1)
+    navigate.tick()
+    assert navigate.request.action == "left" and navigate.request.rotation_deg == 81.5

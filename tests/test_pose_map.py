@@ -276,3 +276,23 @@ def test_the_belief_action_values_weigh_each_particles_plan_by_its_weight():
     assert np.allclose(both[finite], 0.75 * q[0, finite] + 0.25 * q[1, finite])
     assert np.all(np.isneginf(both[~planner.selectable]))
     assert np.all(np.isneginf(planner.belief_q(outside[None], np.ones(1))))
+
+
+def test_a_turn_ends_on_the_lattice_axes_by_the_believed_heading():
+    appearance = Appearance(seed=1)
+    model, _, _ = _model([wander(800, seed=9)], appearance)
+    left, right, move = (ACTIONS.index(a) for a in ("left", "right", "move"))
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0)
+    navigator.set_goal_pose(model.poses[400])
+    navigator.observe_true_pose(np.array([1000.0, 1000.0, math.radians(100.0)]))  # 10 deg past the axis
+    assert navigator._squared(left) == pytest.approx(80.0, abs=0.5)  # ends at 180, not 190
+    assert navigator._squared(right) == pytest.approx(-100.0, abs=0.5)  # ends at 0, not 10
+    assert navigator._squared(move) is None
+    navigator.observe_true_pose(np.array([1000.0, 1000.0, math.radians(-140.0)]))  # 40 deg off: too far to tell
+    assert navigator._squared(left) is None
+    unsquared = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0, square_turns=0.0)
+    unsquared.set_goal_pose(model.poses[400])
+    unsquared.observe_true_pose(np.array([1000.0, 1000.0, math.radians(100.0)]))
+    assert unsquared._squared(left) is None
+    choice = navigator.next_action()
+    assert choice.rotation_deg is None or choice.name in ("left", "right")

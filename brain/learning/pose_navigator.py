@@ -55,6 +55,7 @@ class PoseChoice:
     state: int
     confidence: float
     greedy: bool
+    rotation_deg: float | None = None  # a turn squared to the lattice's axes (``square_turns``); None: the action's own
 
 
 class PoseNavigator:
@@ -76,7 +77,9 @@ class PoseNavigator:
     ``KeypointHoming``, ``GoalKeypoints``), and a stop may look from across the goal place first (``goal_cells``:
     ``GoalCells``' patience in actions, 0: not); ``qmdp``: choose on the whole belief; ``learn``: bumps block the
     plan (when the belief holds ``learn_confidence`` near its pose; for ``reopen_after`` actions:
-    ``LatticePlanner``); the rest as in ``Navigator``.
+    ``LatticePlanner``); ``square_turns`` [deg]: a turn ends on the nearest of the lattice's axes by the believed
+    heading, when that lies within this much of where the action's own turn would end (``_squared``); the rest as
+    in ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -95,7 +98,8 @@ class PoseNavigator:
                  verify_stop_mm: float = 750.0, keypoint_compass: float = 0.0, keypoint_share: float = 0.5,
                  reopen_after: int = 0, keypoint_arrive_mm: float = 0.0, keypoint_home: int = 0,
                  home_depth_mm: float = 3000.0, home_scale: float = 0.1, home_turn_deg: float = 5.0,
-                 along_sigma_mm: float = 0.0, home_camera_turn: bool = False, goal_cells: int = 0) -> None:
+                 along_sigma_mm: float = 0.0, home_camera_turn: bool = False, goal_cells: int = 0,
+                 square_turns: float = 30.0) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -138,6 +142,7 @@ class PoseNavigator:
         self._goals: np.ndarray | None = None
         self._estimate: PoseEstimate | None = None
         self._reported: int | None = None
+        self.square_turns = math.radians(float(square_turns))
         self.last_outcome: str | None = None
 
     # ------------------------------------------------------------------ goal
@@ -296,7 +301,7 @@ class PoseNavigator:
             index, greedy = pick.index, pick.greedy
         else:
             index, greedy = int(self.rng.choice(np.flatnonzero(self._selectable))), False
-        return PoseChoice(self.model.actions[index], state, confidence, greedy)
+        return PoseChoice(self.model.actions[index], state, confidence, greedy, self._squared(index))
 
     def report(self, action: str, outcome: str = "done") -> None:
         """What was actually done since the last picture, and how it ended."""
@@ -321,6 +326,25 @@ class PoseNavigator:
         self._estimate = self._reported = None
 
     # ------------------------------------------------------------------ internals
+    def _squared(self, index: int) -> float | None:
+        """The turn [deg] that ends a turn action on the nearest of the lattice's axes
+        (multiples of the action's turn from the map's heading 0: the training start's,
+        which the explorer's lattice keeps), or None to turn as the action does. A
+        robot's turns err by a few degrees each, and the headings drift off the axes
+        of the corridors it drives along: 20 deg off, every 500 mm move goes 170 mm
+        sideways, and a 1.2 m corridor or a doorway takes a bump in a few moves. The
+        correction is the belief's, so only when it is sure of its pose."""
+        dx, dy, turn = self.model.motions[index]
+        if (not self.square_turns or not np.isfinite(turn) or abs(turn) < 1e-6 or math.hypot(dx, dy) > 1.0
+                or self._estimate is None or self._estimate.confidence < self.learn_confidence):
+            return None
+        ends = self._estimate.pose[2] + turn
+        axis = abs(turn) * round(ends / abs(turn))
+        correction = math.remainder(axis - ends, 2.0 * math.pi)
+        if abs(correction) > self.square_turns:
+            return None
+        return math.degrees(turn + correction)
+
     def _goal_ahead(self) -> bool:
         """Arrived by the belief and the picture, but the goal picture looks like
         today's magnified by ``home_zoom`` or more (``visual_homing``): it was
