@@ -19,7 +19,7 @@ from __future__ import annotations
 import sys
 import time
 from contextlib import nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
@@ -64,18 +64,20 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
                    dataset: Path | None = None, goal_tolerance: float = 0.0,
                    pose_options: dict | None = None, model: Path | None = None,
                    console: ExperimentConsole = ExperimentConsole(), workers: int = 1,
-                   map_from_truth: bool = False) -> dict:
+                   map_from_truth: bool = False, map_options: dict | None = None) -> dict:
     """Train (unless ``dataset`` or ``model`` is given: reuse it), process (unless
     ``model`` is given), navigate every scenario ``runs`` times per planner in
     ``methods`` (in ``workers`` processes, each a fixed share of the runs:
     ``brain.navigation_pool``); show the tables and the scoreboard on ``console``.
     ``map_from_truth``: the pose map is where the simulator says the pictures were
-    taken (``map_report.truth_as_map``), the ceiling of mapping."""
+    taken (``map_report.truth_as_map``), the ceiling of mapping; ``map_options``:
+    ``MapSettings`` fields the pose map is built with."""
     from brain.learning.states import estimate_cluster_count
     from brain.map_report import describe_pose_map, map_truth, truth_as_map, world_to_map
     from brain.processing import ProcessOptions, ProcessSummary, build_model
     from brain.model_store import save_model, save_pose_model
-    from brain.processing import build_pose_model
+    from brain.learning.pose_map import MapSettings
+    from brain.processing import PoseMapOptions, build_pose_model
     from memory.dataset import read_datasets
 
     pose_options = dict(pose_options or {})
@@ -121,7 +123,9 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     w2m = None
     if {"pose-map", "oracle"} & set(methods):
         began = time.perf_counter()
-        pose_model = build_pose_model(datasets, options, progress=console.progress, report=console.note,
+        map_settings = replace(MapSettings(), **(map_options or {}))
+        pose_model = build_pose_model(datasets, options, PoseMapOptions(map_settings=map_settings),
+                                      progress=console.progress, report=console.note,
                                       map_from=truth_as_map if map_from_truth else None)
         save_pose_model(model_folder, pose_model)
         timings["pose_map_s"] = time.perf_counter() - began

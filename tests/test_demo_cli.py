@@ -3,6 +3,7 @@ every scenario start once per planner, the tables, the trail pictures and the JS
 
 import json
 
+import click
 import cv2
 import numpy as np
 import pytest
@@ -65,6 +66,7 @@ def test_benchmark_navigation_end_to_end(tmp_path):
     truthful = CliRunner().invoke(benchmark, [
         "navigation", "--config", str(config), "--runs", "1", "--out", str(tmp_path / "truthful"),
         "--dataset", str(out / "dataset"), "--planner", "oracle", "--method", "kmeans", "--map-from-truth",
+        "--map-option", "window=25",
         "--json", str(tmp_path / "truthful.json"), "--workers", "1",
     ], catch_exceptions=False)
     assert truthful.exit_code == 0, truthful.output
@@ -72,11 +74,23 @@ def test_benchmark_navigation_end_to_end(tmp_path):
     mapped = json.loads((tmp_path / "truthful.json").read_text())["pose_map"]
     assert mapped["map_from"] == "truth" and mapped["placed"] == summary["pose_map"]["placed"]
     assert mapped["ate_rmse_mm"] < 1e-6 and summary["pose_map"]["ate_rmse_mm"] > 1.0
+    from brain.model_store import load_pose_model
+    assert load_pose_model(tmp_path / "truthful" / "model").map_settings.window == 25
 
     refused = CliRunner().invoke(benchmark, [
         "navigation", "--config", str(config), "--out", str(tmp_path / "refused"), "--model", str(out / "model"),
         "--map-from-truth"])
-    assert refused.exit_code == 2 and "--map-from-truth and --model" in refused.output
+    assert refused.exit_code == 2 and "--map-from-truth or --map-option with --model" in refused.output
+
+
+def test_map_options_are_read_as_their_settings_types():
+    from brain.commands.demo import _map_options
+
+    assert _map_options(["global_guess=false", "window=30", "gate_mm=800"]) == \
+        {"global_guess": False, "window": 30, "gate_mm": 800.0}
+    for bad in ("nonsense=1", "window=thirty", "global_guess=maybe"):
+        with pytest.raises(click.BadParameter, match="map-option|pose-map setting|expected"):
+            _map_options([bad])
 
 
 def test_a_map_from_the_truth_needs_a_dataset_with_truth(tmp_path):

@@ -115,20 +115,22 @@ def benchmark():
               help="Also write the summary here (results.json is always written in --out).")
 @click.option("--pose-option", "pose_option_values", multiple=True, metavar="NAME=NUMBER",
               help="A PoseNavigator setting for the pose-map and oracle rows, e.g. arrive_mm=300.")
+@click.option("--map-option", "map_option_values", multiple=True, metavar="NAME=VALUE",
+              help="A pose-map setting (brain.learning.pose_map.MapSettings), e.g. global_guess=false.")
 @click.option("--map-from-truth", is_flag=True,
               help="Put every picture where the simulator says it was taken instead of building the pose map: "
                    "what still fails is localization or planning.")
 def navigation(config_path, out, steps, runs, seed, workers, method, clusters, pca, epsilon, planners, world, test_world,
                dataset, model_folder, action_selection, repeat_unchanged, goal_tolerance, json_path,
-               pose_option_values, map_from_truth):
+               pose_option_values, map_option_values, map_from_truth):
     """The navigation experiment with every knob exposed; results also as JSON."""
     from brain.experiments import missing_pose_map, run_experiment
 
     if dataset and model_folder:
         raise click.UsageError("--dataset and --model: give one (a model already holds what its dataset taught)")
-    if model_folder and map_from_truth:
-        raise click.UsageError("--map-from-truth and --model: the model already holds its map; "
-                               "give --dataset (or train) to map it from the truth")
+    if model_folder and (map_from_truth or map_option_values):
+        raise click.UsageError("--map-from-truth or --map-option with --model: the model already holds its map; "
+                               "give --dataset (or train) to map it anew")
     if model_folder and missing_pose_map(Path(model_folder), list(planners)):
         raise click.UsageError(f"--model {model_folder}: no pose map there (processed with --no-pose-map); "
                                "drop the pose-map and oracle planners or process it again")
@@ -139,9 +141,36 @@ def navigation(config_path, out, steps, runs, seed, workers, method, clusters, p
                                    processing={"method": method, "clusters": clusters, "pca": pca})
     summary = run_experiment(config, Path(out), steps, runs, list(planners), test_world, clusters, method, pca, seed,
                              Path(dataset) if dataset else None, goal_tolerance, _pose_options(pose_option_values),
-                             Path(model_folder) if model_folder else None, _console(), workers, map_from_truth)
+                             Path(model_folder) if model_folder else None, _console(), workers, map_from_truth,
+                             _map_options(map_option_values))
     if json_path:
         Path(json_path).write_text(json.dumps(summary, indent=2))
+
+
+def _map_options(values) -> dict:
+    """``NAME=VALUE`` pairs as ``MapSettings`` fields, each VALUE read as its field's type."""
+    from dataclasses import fields
+
+    from brain.learning.pose_map import MapSettings
+
+    types = {f.name: type(getattr(MapSettings(), f.name)) for f in fields(MapSettings)}
+    options = {}
+    for value in values:
+        name, _, text = value.partition("=")
+        if name not in types:
+            raise click.BadParameter(f"{name!r} is not a pose-map setting ({', '.join(sorted(types))})",
+                                     param_hint="--map-option")
+        kind = types[name]
+        try:
+            if kind is bool:
+                if text.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError(text)
+                options[name] = text.lower() in ("true", "1")
+            else:
+                options[name] = kind(text)
+        except ValueError:
+            raise click.BadParameter(f"{value!r}: expected {name}={kind.__name__}", param_hint="--map-option") from None
+    return options
 
 
 def _pose_options(values) -> dict:
