@@ -89,7 +89,7 @@ def test_map_options_are_read_as_their_settings_types():
     assert _map_options(["global_guess=false", "window=30", "gate_mm=800"]) == \
         {"global_guess": False, "window": 30, "gate_mm": 800.0}
     for bad in ("nonsense=1", "window=thirty", "global_guess=maybe"):
-        with pytest.raises(click.BadParameter, match="map-option|pose-map setting|expected"):
+        with pytest.raises(click.BadParameter, match="is not a pose-map setting|expected"):
             _map_options([bad])
 
 

@@ -153,24 +153,9 @@ def _map_options(values) -> dict:
 
     from brain.learning.pose_map import MapSettings
 
-    types = {f.name: type(getattr(MapSettings(), f.name)) for f in fields(MapSettings)}
-    options = {}
-    for value in values:
-        name, _, text = value.partition("=")
-        if name not in types:
-            raise click.BadParameter(f"{name!r} is not a pose-map setting ({', '.join(sorted(types))})",
-                                     param_hint="--map-option")
-        kind = types[name]
-        try:
-            if kind is bool:
-                if text.lower() not in ("true", "false", "1", "0"):
-                    raise ValueError(text)
-                options[name] = text.lower() in ("true", "1")
-            else:
-                options[name] = kind(text)
-        except ValueError:
-            raise click.BadParameter(f"{value!r}: expected {name}={kind.__name__}", param_hint="--map-option") from None
-    return options
+    readers = {f.name: type(getattr(MapSettings(), f.name)) for f in fields(MapSettings)}
+    return _named_values(values, {name: _boolean if kind is bool else kind for name, kind in readers.items()},
+                         "a pose-map setting", "--map-option")
 
 
 def _pose_options(values) -> dict:
@@ -179,14 +164,25 @@ def _pose_options(values) -> dict:
     from brain.learning.pose_navigator import PoseNavigator
 
     known = set(inspect.signature(PoseNavigator.__init__).parameters) - {"self", "model", "rng", "epsilon", "planner"}
+    readers = {name: int if name in ("particles", "matches", "goal_hypotheses") else float for name in known}
+    return _named_values(values, readers, "a PoseNavigator setting", "--pose-option")
+
+
+def _named_values(values, readers: dict, what: str, flag: str) -> dict:
+    """``NAME=VALUE`` pairs read by ``readers[NAME]``; a one-line error naming ``flag`` otherwise."""
     options = {}
     for value in values:
-        name, _, number = value.partition("=")
-        if name not in known:
-            raise click.BadParameter(f"{name!r} is not a PoseNavigator setting ({', '.join(sorted(known))})",
-                                     param_hint="--pose-option")
+        name, _, text = value.partition("=")
+        if name not in readers:
+            raise click.BadParameter(f"{name!r} is not {what} ({', '.join(sorted(readers))})", param_hint=flag)
         try:
-            options[name] = int(number) if name in ("particles", "matches", "goal_hypotheses") else float(number)
+            options[name] = readers[name](text)
         except ValueError:
-            raise click.BadParameter(f"{value!r}: expected NAME=NUMBER", param_hint="--pose-option") from None
+            raise click.BadParameter(f"{value!r}: expected {name}={readers[name].__name__.lstrip('_')}", param_hint=flag) from None
     return options
+
+
+def _boolean(text: str) -> bool:
+    if text.lower() not in ("true", "false", "1", "0"):
+        raise ValueError(text)
+    return text.lower() in ("true", "1")
