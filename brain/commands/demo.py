@@ -178,7 +178,8 @@ def _named_values(values, readers: dict, what: str, flag: str) -> dict:
         try:
             options[name] = readers[name](text)
         except ValueError:
-            raise click.BadParameter(f"{value!r}: expected {name}={readers[name].__name__.lstrip('_')}", param_hint=flag) from None
+            kind = readers[name].__name__.lstrip("_")
+            raise click.BadParameter(f"{value!r}: expected {name}={kind}", param_hint=flag) from None
     return options
 
 
