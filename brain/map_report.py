@@ -68,10 +68,11 @@ def describe_pose_map(model, truth=_READ) -> dict:
     report = {"pictures": provenance.get("pictures"), "placed": provenance.get("placed"),
               "loop_closures": provenance.get("loop_closures"), "segments": provenance.get("segments"),
               "map_from": provenance.get("map_from", "pictures")}
-    line = (f"{report['placed']} of {report['pictures']} pictures placed ({report['segments']} odometry segments), "
-            f"{report['loop_closures']} loop closures")
     if report["map_from"] == "truth":
         line = f"made from the simulator's truth, not the pictures: {report['placed']} of {report['pictures']} pictures"
+    else:
+        line = (f"{report['placed']} of {report['pictures']} pictures placed ({report['segments']} odometry "
+                f"segments), {report['loop_closures']} loop closures")
     truth = map_truth(model) if truth is _READ else truth
     if truth is not None:
         poses, found = truth

@@ -321,8 +321,9 @@ def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
         report(f"{int(np.count_nonzero(~moving))} pictures come without odometry: placed by the actions' "
                f"typical motions" + (f" (unknown for {', '.join(unknown)}: taken as no motion)" if unknown else ""))
     data = MapInput(appearances, odometry, segment, taken, blocked | ~moving, pose_options.appearance)
+    pictures = [os.fspath(r.picture_path) for r in kept_records]
     if map_from is not None:
-        result = map_from(data, [os.fspath(r.picture_path) for r in kept_records])
+        result = map_from(data, pictures)
     else:
         with progress("pose map (place recognition, placement, relaxation)", len(segment)) as advance:
             result = build_pose_map(data, pose_options.map_settings, report=report, progress=advance)
@@ -347,7 +348,7 @@ def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
     }
     return PoseModel(appearance=pose_options.appearance, map_settings=pose_options.map_settings,
                      poses=result.poses[rows], appearances=appearances[rows],
-                     pictures=[os.fspath(kept_records[i].picture_path) for i in rows],
+                     pictures=[pictures[i] for i in rows],
                      segments=segment[rows], taken=taken[rows], blocked=blocked[rows], actions=actions,
                      motions=motions, match_scales=match_scales, enforced_actions=enforced,
                      provenance=provenance)
