@@ -36,8 +36,8 @@ from brain.learning.errors import LearningError
 from brain.learning.model import Model
 from brain.learning.phog import PhogSettings
 from brain.learning.place_recognition import AppearanceSettings, phog_part, same_spot_distance, thumbnail_part
-from brain.learning.pose_map import (MapInput, MapSettings, PoseMapResult, action_motions, build_pose_map,
-                                     dead_reckoning, segments_of)
+from brain.learning.pose_map import MapInput, MapSettings, PoseMapResult, build_pose_map
+from brain.learning.pose_segments import action_motions, dead_reckoning, segments_of
 from brain.learning.pose_model import PoseModel
 from brain.learning.states import METHODS, cluster_states, count_lattice_poses, estimate_cluster_count
 from brain.learning.transitions import TransitionCounts

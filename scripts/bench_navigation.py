@@ -32,7 +32,8 @@ import numpy as np
 from brain.learning.map_quality import trajectory_error
 from brain.learning.place_recognition import AppearanceSettings
 from brain.learning.pose_graph import compose
-from brain.learning.pose_map import MapInput, MapSettings, action_motions, build_pose_map, segments_of
+from brain.learning.pose_map import MapInput, MapSettings, build_pose_map
+from brain.learning.pose_segments import action_motions, segments_of
 from brain.learning.pose_model import PoseModel
 
 ACTIONS = ["move", "left", "right"]

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from brain.learning.pose_map import segments_of
+from brain.learning.pose_segments import segments_of
 from memory.dataset import Record, next_row_follows
 from memory.errors import MemoryStoreError
 from memory.log import PICTURES_DIR, MemoryLogArchive
