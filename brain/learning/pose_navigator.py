@@ -42,7 +42,7 @@ from brain.learning.policy import choose_action
 from brain.learning.pose_belief import PoseEstimate
 from brain.learning.pose_localizer import PoseLocalizer
 from brain.learning.pose_model import PoseModel
-from brain.learning.pose_planner import FreeSpace, LatticePlanner, lattice_for
+from brain.learning.pose_planner import FreeSpace, LatticePlanner, lattice_for, squared_turn
 from brain.learning.visual_homing import KeypointHoming, goal_ahead
 
 PLANNERS = ("value-iteration", "random")
@@ -78,7 +78,7 @@ class PoseNavigator:
     ``GoalCells``' patience in actions, 0: not); ``qmdp``: choose on the whole belief; ``learn``: bumps block the
     plan (when the belief holds ``learn_confidence`` near its pose; for ``reopen_after`` actions:
     ``LatticePlanner``); ``square_turns`` [deg]: a turn ends on the nearest of the lattice's axes by the believed
-    heading, when that lies within this much of where the action's own turn would end (``_squared``); the rest as
+    heading, when that lies within this much of where the action's own turn would end (``squared_turn``); the rest as
     in ``Navigator``.
     """
 
@@ -327,23 +327,11 @@ class PoseNavigator:
 
     # ------------------------------------------------------------------ internals
     def _squared(self, index: int) -> float | None:
-        """The turn [deg] that ends a turn action on the nearest of the lattice's axes
-        (multiples of the action's turn from the map's heading 0: the training start's,
-        which the explorer's lattice keeps), or None to turn as the action does. A
-        robot's turns err by a few degrees each, and the headings drift off the axes
-        of the corridors it drives along: 20 deg off, every 500 mm move goes 170 mm
-        sideways, and a 1.2 m corridor or a doorway takes a bump in a few moves. The
-        correction is the belief's, so only when it is sure of its pose."""
-        dx, dy, turn = self.model.motions[index]
-        if (not self.square_turns or not np.isfinite(turn) or abs(turn) < 1e-6 or math.hypot(dx, dy) > 1.0
-                or self._estimate is None or self._estimate.confidence < self.learn_confidence):
+        """``pose_planner.squared_turn`` of action ``index`` from the believed
+        heading, only when the belief is sure of its pose (None: turn as the action does)."""
+        if self._estimate is None or self._estimate.confidence < self.learn_confidence:
             return None
-        ends = self._estimate.pose[2] + turn
-        axis = abs(turn) * round(ends / abs(turn))
-        correction = math.remainder(axis - ends, 2.0 * math.pi)
-        if abs(correction) > self.square_turns:
-            return None
-        return math.degrees(turn + correction)
+        return squared_turn(self.model.motions[index], self._estimate.pose[2], self.square_turns)
 
     def _goal_ahead(self) -> bool:
         """Arrived by the belief and the picture, but the goal picture looks like

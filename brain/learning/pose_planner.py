@@ -82,6 +82,26 @@ def lattice_for(motions: np.ndarray) -> tuple[float, int]:
     return cell, base * int(math.ceil(16 / base))
 
 
+def squared_turn(motion: np.ndarray, heading: float, limit: float) -> float | None:
+    """How far [deg] to turn for a turn action (``motion`` (3,) [mm, mm, rad]) from
+    ``heading`` [rad] to end on the nearest of the lattice's axes (multiples of the
+    action's turn from the map's heading 0: the training start's, which the
+    explorer's lattice keeps), or None to turn as the action does: it is no pure
+    turn, or the axis lies more than ``limit`` [rad] from where its turn ends. A
+    robot's turns err by a few degrees each, and the headings drift off the axes
+    of the corridors it drives along: 20 deg off, every 500 mm move goes 170 mm
+    sideways, and a 1.2 m corridor or a doorway takes a bump in a few moves."""
+    dx, dy, turn = motion
+    if not limit or not np.isfinite(turn) or abs(turn) < 1e-6 or math.hypot(dx, dy) > 1.0:
+        return None
+    ends = heading + turn
+    axis = abs(turn) * round(ends / abs(turn))
+    correction = math.remainder(axis - ends, 2.0 * math.pi)
+    if abs(correction) > limit:
+        return None
+    return math.degrees(turn + correction)
+
+
 class LatticePlanner:
     """Value iteration over (free cell, heading bin) for the actions' typical motions."""
 
