@@ -8,11 +8,10 @@ import pytest
 
 from brain.learning.map_quality import trajectory_error
 from brain.learning.pose_graph import compose, inverse, relative, wrap
-from brain.learning.pose_map import MapInput, build_pose_map
+from brain.learning.pose_map import MapInput, MapSettings, build_pose_map
 from brain.learning.pose_segments import action_motions, dead_reckoning, segments_of
 from brain.learning.pose_model import PoseModel
 from brain.learning.place_recognition import same_spot_distance
-from brain.learning.pose_map import MapSettings
 from brain.learning.pose_navigator import PoseNavigator
 from tests.synthetic_rooms import ACTIONS, MOTIONS, SETTINGS, Appearance, Walk, wander
 
