@@ -14,10 +14,13 @@ thesis's random wander:
   only ``move`` or ``right`` again follow, and ``right`` stalls again.
 
 ``WedgeWatch`` counts consecutive blocked outcomes (every action's, the enforced
-back-offs' too); once ``escape_after`` in a row were blocked the explorer picks an
-escape by ``clear_actions``: the sonar echoes put as points around the robot, and
-each action's sweep of the footprint tested against them. Every action is still
-logged as what it was, with how it ended.
+back-offs' too); once ``escape_after`` in a row were blocked, ``Escape`` picks the
+next action by ``clear_actions``: the sonar echoes put as points around the robot,
+and each action's sweep of the footprint tested against them. The explorer escapes
+so while training, and navigation alike: a plan drawn on where training robots'
+centres went still sends a robot into a pocket (traced on the default arena: the
+oracle stood 30 actions between a box's corner and a wall, every turn stalling).
+Every action is still logged, and reported, as what it was, with how it ended.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from typing import Mapping
 
 import numpy as np
 
+from behaviors.base import ActionResult
 from memory.outcome import BLOCKED_OUTCOMES
 
 SONAR_FAR_MM = 4900.0  # [mm] an echo at least this far is no echo (the Pioneer reports 5000)
@@ -130,3 +134,52 @@ class WedgeWatch:
     def summary(self) -> dict:
         return {"escapes": self.escapes, "escaped": self.escaped, "blocked_outcomes": self.blocked_outcomes,
                 "longest_blocked_run": self.longest_blocked_run}
+
+
+class Escape:
+    """Getting out of a wedge, for a behaviour that chooses actions: ``saw`` every
+    action's result (the back-offs' too); while ``wedged``, ``choose`` the next action:
+    ahead first when the back-off stalled (something behind: gain room before turning),
+    otherwise the other kind of motion than the one last blocked (a turn after a
+    blocked drive, a drive after a blocked turn: the one likely to change what blocks),
+    the least tried in this wedge, then one the sonar finds clear."""
+
+    def __init__(self, escape_after: int) -> None:
+        self.wedge = WedgeWatch(escape_after)
+        self._tries: dict[str, int] = {}  # action -> times blocked in the present wedge
+        self._escaping = False
+        self._last_blocked: str | None = None  # the action of the last blocked outcome
+        self._last_blocked_safety = False  # ... and it was the safety back-off
+
+    @property
+    def wedged(self) -> bool:
+        return self.wedge.wedged
+
+    def saw(self, result: ActionResult) -> None:
+        self.wedge.saw(result.outcome)
+        if result.outcome.blocked:
+            action = self._last_blocked = result.request.action
+            self._last_blocked_safety = result.request.is_safety
+            self._tries[action] = self._tries.get(action, 0) + 1
+        else:
+            self._tries.clear()
+            self.wedge.escaped += self._escaping
+            self._escaping = False
+
+    def choose(self, steps: Mapping[str, tuple[float, float]], clear, rng: np.random.Generator) -> str:
+        """The escape among ``steps`` (name -> (distance_mm, rotation_deg)); ``clear()``:
+        the names whose sweep the sonar finds clear (``clear_actions``)."""
+        if not self._escaping:
+            self._escaping = True
+            self.wedge.escapes += 1
+        forward = [n for n, (distance, _) in steps.items() if distance > 0]
+        if self._last_blocked_safety and forward and not self._tries.get(forward[0]):
+            return forward[0]
+        clear_names = clear()
+        last_turned = self._last_blocked in steps and steps[self._last_blocked][0] == 0
+        other = [n for n, (distance, _) in steps.items() if (distance == 0) != last_turned]
+        names = other or list(steps)
+        rank = {name: (self._tries.get(name, 0), name not in clear_names) for name in names}
+        best = min(rank.values())
+        candidates = [name for name in names if rank[name] == best]
+        return str(rng.choice(candidates))

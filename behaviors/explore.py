@@ -23,7 +23,7 @@ import logging
 import numpy as np
 
 from behaviors.base import ActionResult, ActionSet, Behaviour, Status
-from behaviors.escape import BodyShape, WedgeWatch, clear_actions
+from behaviors.escape import BodyShape, Escape, clear_actions
 from behaviors.frontier import FrontierMap
 from behaviors.wall_compass import WallCompass
 from memory import names
@@ -62,11 +62,8 @@ class Explore(Behaviour):
         self.rng = np.random.default_rng(seed)
         self.done_steps = 0
         self.last_action: str | None = None
-        self.wedge = WedgeWatch(escape_after)
-        self._wedge_tries: dict[str, int] = {}  # action -> times blocked in the present wedge
-        self._escaping = False
-        self._last_blocked: str | None = None  # the action of the last blocked outcome
-        self._last_blocked_safety = False  # ... and it was the safety back-off
+        self.escape = Escape(escape_after)
+        self.wedge = self.escape.wedge
         self.map = FrontierMap(actions.steps, step_mm, turn_deg, memory_pictures=memory_pictures) if strategy == "frontier" else None
         self.compass = (WallCompass(shape.sonar_poses, axis_deg=turn_deg)
                         if self.map is not None and wall_compass and shape is not None and shape.sonar_poses else None)
@@ -89,24 +86,6 @@ class Explore(Behaviour):
     # -- choosing --------------------------------------------------------------------
     def _random_choice(self) -> str:
         return str(self.rng.choice(allowed_actions(self.actions.names, self.last_action)))
-
-    def _escape_choice(self) -> str:
-        if not self._escaping:
-            self._escaping = True
-            self.wedge.escapes += 1
-        forward = [n for n, (distance, _) in self.actions.steps.items() if distance > 0]
-        if self._last_blocked_safety and forward and not self._wedge_tries.get(forward[0]):
-            return forward[0]  # the back-off stalled: something behind; gain room ahead before turning
-        clear = self._clear()
-        # Turn after a blocked drive, drive after a blocked turn: the other kind of motion is the one
-        # likely to change what blocks; then the least tried in this wedge, then what the sonar finds clear.
-        last_turned = self._last_blocked in self.actions.steps and self.actions.steps[self._last_blocked][0] == 0
-        other = [n for n, (distance, _) in self.actions.steps.items() if (distance == 0) != last_turned]
-        names = other or self.actions.names
-        rank = {name: (self._wedge_tries.get(name, 0), name not in clear) for name in names}
-        best = min(rank.values())
-        candidates = [name for name in names if rank[name] == best]
-        return str(self.rng.choice(candidates))
 
     def _frontier_choice(self, pose) -> str:
         clear = self._clear()
@@ -144,8 +123,8 @@ class Explore(Behaviour):
             self._start_pose = pose
             if self.map is not None and pose is not None:
                 self.map.saw(pose)
-            if self.wedge.wedged:
-                name = self._escape_choice()
+            if self.escape.wedged:
+                name = self.escape.choose(self.actions.steps, self._clear, self.rng)
             elif self.map is not None and pose is not None:
                 name = self._frontier_choice(pose)
             else:
@@ -154,15 +133,7 @@ class Explore(Behaviour):
         return Status.RUNNING
 
     def on_result(self, result: ActionResult) -> None:
-        self.wedge.saw(result.outcome)
-        if result.outcome.blocked:
-            action = self._last_blocked = result.request.action
-            self._last_blocked_safety = result.request.is_safety
-            self._wedge_tries[action] = self._wedge_tries.get(action, 0) + 1
-        else:
-            self._wedge_tries.clear()
-            self.wedge.escaped += self._escaping
-            self._escaping = False
+        self.escape.saw(result)
         if self.request is not None and result.request.request_id == self.request.request_id:
             if self.map is not None and self._start_pose is not None and result.outcome.blocked:
                 self.map.block(self._start_pose, result.request.action)

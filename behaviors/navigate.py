@@ -5,7 +5,9 @@ robot stands still and the picture is newer than the last action's end plus the
 settle time, the recorder's rule), localize, stop if the goal's state is reached, otherwise ask the
 navigator (planner + epsilon-greedy) for the next action. The outcome of every
 action goes back to the navigator so the model keeps learning. Gives up after a
-number of actions or seconds, saying which.
+number of actions or seconds, saying which. Once ``escape_after`` outcomes in a row
+ended blocked, the next action is the explorer's escape from a wedge instead of
+the navigator's choice (``behaviors.escape``), reported to the navigator as done.
 
 The thesis's random-search baseline is a navigator whose planner draws actions
 uniformly at random, with the same localization and goal test.
@@ -20,6 +22,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from behaviors.base import ActionResult, ActionSet, Behaviour, Status
+from behaviors.escape import BodyShape, Escape, clear_actions
 from behaviors.picture import picture_before_action
 from memory import names
 from memory.clock import Clock
@@ -43,14 +46,18 @@ class NavigateToGoal(Behaviour):
                  max_actions: int, max_time_s: float, timeout_s: float,
                  camera_staleness: Staleness | None = None, settle_s: float = 0.0,
                  prepare: Callable[[], ActionSource] | None = None,
-                 background: Callable[[Callable[[], ActionSource]], Future] | None = None) -> None:
+                 background: Callable[[Callable[[], ActionSource]], Future] | None = None,
+                 escape_after: int = 0, shape: BodyShape | None = None,
+                 rng: np.random.Generator | None = None) -> None:
         """``settle_s`` [s]: the picture localized on is taken this long after the
         last action ended at the earliest (``behaviors.picture``, the recorder's rule).
         ``camera_staleness``: when no picture for too long ends the run (the
         session's one rule; by default the camera's 3 s, counted from the start).
         Without a ``navigator``, ``setup()`` hands ``prepare`` (loading a model,
         planning the goal: slow) to ``background`` and ``update()`` waits for it, so
-        the cycle never blocks; the run's clock starts when the navigator is ready."""
+        the cycle never blocks; the run's clock starts when the navigator is ready.
+        ``escape_after``, ``shape`` and ``rng``: the wedge's escapes (0: none), the body
+        their sweeps are tested with against the sonar, and their draws."""
         super().__init__("navigate")
         self.memory = memory
         self.clock = clock
@@ -64,6 +71,9 @@ class NavigateToGoal(Behaviour):
         self.timeout_s = timeout_s
         self.camera_staleness = camera_staleness or Staleness.of_camera(memory, clock)
         self.settle_s = settle_s
+        self.escape = Escape(escape_after)
+        self.shape = shape
+        self.rng = rng if rng is not None else np.random.default_rng(0)
         self.actions_taken = 0
         self.started_s = 0.0
         self.last_localization = None
@@ -130,6 +140,10 @@ class NavigateToGoal(Behaviour):
         if self.navigator.at_goal:
             self.reason = f"reached the goal after {self.actions_taken} actions in {self.elapsed_s:.0f} s"
             return Status.SUCCESS
+        if self.escape.wedged:
+            name = self.escape.choose(self.actions.steps, self._clear, self.rng)
+            self.request = self.actions.request(name, self.name, timeout_s=self.timeout_s)
+            return Status.RUNNING
         choice = self.navigator.next_action()
         name = getattr(choice, "name", choice)
         self.request = self.actions.request(name, self.name, timeout_s=self.timeout_s)
@@ -137,7 +151,12 @@ class NavigateToGoal(Behaviour):
             self.request = replace(self.request, rotation_deg=float(choice.rotation_deg))
         return Status.RUNNING
 
+    def _clear(self) -> list[str]:
+        sonar = self.memory.latest(names.ROBOT_SONAR)
+        return clear_actions(self.actions.steps, None if sonar is None else sonar.value, self.shape)
+
     def on_result(self, result: ActionResult) -> None:
+        self.escape.saw(result)
         if self.request is not None and result.request.request_id == self.request.request_id:
             self.request = None
             self.actions_taken += 1

@@ -79,6 +79,7 @@ class NavigationConfig:
     max_time_s: float = 500.0  # or after this long (the thesis: 500 s)
     action_selection: str = "belief"  # "belief" (QMDP over the Bayes filter) or "most-probable" (the thesis)
     repeat_unchanged: bool = False  # plan a move that kept the view as "not done yet" (see Navigator)
+    escape_after: int = 2  # blocked outcomes in a row before navigation escapes a wedge as training does (0: never)
 
 
 @dataclass(frozen=True)

@@ -91,7 +91,7 @@ def navigate_once(session: RobotSession, navigator_factory, scenario: str, start
     if map_to_world is not None and getattr(navigator, "goal_pose", None) is not None:
         x, y, theta = compose(np.asarray(map_to_world, dtype=np.float64), navigator.goal_pose)
         goal_error = tuple(round(v, 1) for v in pose_error((x, y, math.degrees(theta)), goal_pose))
-    behaviour = session.start_navigation(tracked)
+    behaviour = session.start_navigation(tracked, seed=None if run_seed is None else [*run_seed, 1])
     session.run_mode()
     trail = [tuple(p[1:]) for p in truth[first:]] if truth is not None else []
     error_mm, error_deg = pose_error(arena.body.true_pose, goal_pose)

@@ -50,6 +50,7 @@ navigation:
   max_time_s: 500              # ...or this long (the thesis: 500 s)
   action_selection: belief     # belief: weigh every state's plan by the Bayes filter (QMDP); most-probable: the thesis
   repeat_unchanged: false      # plan a move that kept the same view as "not done yet" (the policy repeats it)
+  escape_after: 2              # blocked outcomes in a row before an escape from the wedge, as in training; 0: never
 
 daemon:
   socket: robot-brain-data/brain.sock   # control socket for brain status/train/navigate/stop (owner and group only)

@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 from behaviors.avoid import AvoidObstacles
 from behaviors.base import ActionSet, Behaviour, Status
 from behaviors.escape import BodyShape
@@ -281,15 +283,19 @@ class RobotSession:
         self.teleop.command(key)
         return {"key": key}
 
-    def start_navigation(self, navigator=None, prepare: Callable[[], object] | None = None) -> NavigateToGoal:
+    def start_navigation(self, navigator=None, prepare: Callable[[], object] | None = None,
+                         seed=None) -> NavigateToGoal:
         """Testing mode towards the goal already set on ``navigator``; or, given
         ``prepare`` instead, on the navigator it returns, prepared on a worker thread
-        while the Brain cycles on (the behaviour waits for it)."""
+        while the Brain cycles on (the behaviour waits for it). ``seed``: the wedge
+        escapes' draws (default: the training seed's)."""
         nav = self.config.navigation
+        rng = np.random.default_rng(self.config.training.seed if seed is None else seed)
         behaviour = NavigateToGoal(self.memory, self.clock, navigator, self.actions, nav.max_actions,
                                    nav.max_time_s, self.config.training.action_timeout_s,
                                    self.camera_staleness, settle_s=self.brain.settle_s, prepare=prepare,
-                                   background=None if prepare is None else self.in_background)
+                                   background=None if prepare is None else self.in_background,
+                                   escape_after=nav.escape_after, shape=self.body_shape(), rng=rng)
         self.brain.set_mode("testing", [behaviour])
         return behaviour
 

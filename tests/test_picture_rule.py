@@ -119,3 +119,48 @@ def test_navigation_turns_as_far_as_the_navigator_squares_the_turn():
     frame(memory, clock, 1)
     navigate.tick()
     assert navigate.request.action == "left" and navigate.request.rotation_deg == 81.5
+
+
+def test_navigation_escapes_a_wedge_as_training_does_and_reports_the_escape():
+    clock = ManualClock(10.0)
+    memory = Memory(clock)
+
+    class Straight:
+        at_goal = False
+
+        def __init__(self):
+            self.asked, self.reported = 0, []
+
+        def observe(self, image, odom_pose=None):
+            pass
+
+        def next_action(self):
+            self.asked += 1
+            return "move"
+
+        def report(self, action, outcome):
+            self.reported.append((action, str(outcome)))
+
+    navigator = Straight()
+    navigate = NavigateToGoal(memory, clock, navigator, ActionSet.thesis(), max_actions=10, max_time_s=100.0,
+                              timeout_s=10.0, settle_s=0.0, escape_after=2, rng=np.random.default_rng(3))
+
+    def act(outcome):
+        request = navigate.request
+        clock.advance(1.0)
+        result = ActionResult(request, outcome, 0.0, 0.0, clock.now() - 1.0, clock.now())
+        memory.put(names.BODY_RESULT, result)
+        navigate.on_result(result)
+        clock.advance(0.1)
+        frame(memory, clock, navigate.actions_taken)
+        navigate.tick()
+        return navigate.request.action
+
+    frame(memory, clock, 0)
+    navigate.tick()
+    assert navigate.request.action == "move"
+    assert act("stalled") == "move"  # one blocked outcome: the plan's choice still
+    escape = act("stalled")
+    assert escape in ("left", "right") and navigator.asked == 2  # a turn after blocked drives, not the plan's move
+    assert act("done") == "move" and navigator.asked == 3  # out of the wedge: the plan again
+    assert navigator.reported == [("move", "stalled"), ("move", "stalled"), (escape, "done")]
