@@ -70,6 +70,14 @@ class PoseModel:
         follows = np.flatnonzero((self.segments[1:] == self.segments[:-1]) & ~self.blocked[:-1])
         return self.poses[follows], self.poses[follows + 1]
 
+    def stops(self) -> np.ndarray:
+        """(S, 3) map poses where a training move forward was stopped (stalled, or the
+        sonar heard something near): the picture taken next, before the back-off."""
+        forward = np.array([np.all(np.isfinite(m)) and m[0] > 100.0 and abs(m[2]) < 0.35 for m in self.motions])
+        stopped = np.flatnonzero((self.segments[1:] == self.segments[:-1]) & self.blocked[:-1]
+                                 & forward[self.taken[:-1]])
+        return self.poses[stopped + 1]
+
     def to_arrays(self) -> dict[str, np.ndarray]:
         return {"poses": self.poses, "appearances": self.appearances.astype(np.float32),
                 "segments": self.segments, "taken": self.taken, "blocked": self.blocked,

@@ -78,8 +78,11 @@ class PoseNavigator:
     ``GoalCells``' patience in actions, 0: not); ``qmdp``: choose on the whole belief; ``learn``: bumps block the
     plan (when the belief holds ``learn_confidence`` near its pose; for ``reopen_after`` actions:
     ``LatticePlanner``); ``square_turns`` [deg]: a turn ends on the nearest of the lattice's axes by the believed
-    heading, when that lies within this much of where the action's own turn would end (``squared_turn``); the rest as
-    in ``Navigator``.
+    heading, when that lies within this much of where the action's own turn would end (``squared_turn``);
+    ``stop_cost``: how many actions more the plan counts for a drive past where a training move the same way
+    was stopped (``pose_planner.past_stops``; 0: not at all); ``block_around``: a bump blocks the drive from every
+    lattice pose whose path the same way passes where it was stopped (``LatticePlanner.block``); the rest as in
+    ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -99,7 +102,8 @@ class PoseNavigator:
                  reopen_after: int = 0, keypoint_arrive_mm: float = 0.0, keypoint_home: int = 0,
                  home_depth_mm: float = 3000.0, home_scale: float = 0.1, home_turn_deg: float = 5.0,
                  along_sigma_mm: float = 0.0, home_camera_turn: bool = False, goal_cells: int = 0,
-                 square_turns: float = 30.0) -> None:
+                 square_turns: float = 30.0, stop_cost: float = 0.0,
+                 block_around: bool = False) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -133,7 +137,8 @@ class PoseNavigator:
         self.goal_cells = GoalCells(goal_cells, *robot_steps(model.motions, self._forward))
         cell_mm, headings = lattice_for(model.motions)
         self.planner_model = LatticePlanner(FreeSpace(model.poses, [model.paths()], cell_mm), model.motions,
-                                            self._selectable, headings, discount, goal_value, int(reopen_after))
+                                            self._selectable, headings, discount, goal_value, int(reopen_after),
+                                            model.stops() if stop_cost else None, float(stop_cost))
         self.localizer = PoseLocalizer(self.pictures, self.rng, particles, self.place_sigma, motion_fraction,
                                        np.array([motion_floor_mm, math.radians(motion_floor_deg)]), resetting,
                                        along_sigma_mm, self.planner_model.free.is_free)
@@ -143,6 +148,7 @@ class PoseNavigator:
         self._estimate: PoseEstimate | None = None
         self._reported: int | None = None
         self.square_turns = math.radians(float(square_turns))
+        self.block_around = bool(block_around)
         self.last_outcome: str | None = None
 
     # ------------------------------------------------------------------ goal
@@ -315,7 +321,7 @@ class PoseNavigator:
             self._homed = self.home_moves  # the way to the goal picture's spot is not free from here
         if (blocked and self.learn and index is not None and self._selectable[index]
                 and self._estimate.state >= 0 and self._estimate.confidence >= self.learn_confidence):
-            self.planner_model.block(self._estimate.state, index)
+            self.planner_model.block(self._estimate.state, index, self.block_around)
         self.planner_model.acted()
         if (goals := self.goal_cells.acted()) is not None:
             self._goals = self.planner_model.aim_at(goals)

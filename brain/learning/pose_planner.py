@@ -12,16 +12,22 @@ learned from the training data:
 * **Motions.** Each action's typical motion from the odometry (``pose_map``).
 * **Transitions.** An action from a lattice pose leads to the lattice pose its
   typical motion reaches, if the path stays in free space; otherwise nowhere (a
-  self-loop: the way is blocked). A bump while driving blocks that pose's action
-  at once and the plan is solved again; ``reopen_after`` actions later the way
-  is open again (``acted``), since what blocked it may have been someone walking
-  by. Measured on the default arena's another day, where a person walks to and
-  fro across the way north from scenario 2's start: blocked for good, a run there
-  bumped into them 48 times in 100 actions and gave up with its belief right.
+  self-loop: the way is blocked). A drive that passes where a training move the
+  same way was stopped (``past_stops``) costs ``stop_cost`` actions more: it
+  may well end early and back off, but a stop's place is known only to the
+  map's error, and the last step to a goal a wall's length away passes close
+  to where training moves towards that wall were stopped. A bump while driving
+  blocks that pose's action at once and the plan is solved again;
+  ``reopen_after`` actions later the way is open again (``acted``), since what
+  blocked it may have been someone walking by. Measured on the default arena's
+  another day, where a person walks to and fro across the way north from
+  scenario 2's start: blocked for good, a run there bumped into them 48 times in
+  100 actions and gave up with its belief right.
 
 Value iteration (thesis 2.1.3) on this deterministic model: goal poses keep the
-goal value, every other pose the discounted best successor. The action values of
-the belief's particles are averaged (QMDP) by the navigator.
+goal value, every other pose the discounted best successor (discounted once more
+for each action a drive past a stop costs). The action values of the belief's
+particles are averaged (QMDP) by the navigator.
 """
 
 from __future__ import annotations
@@ -102,11 +108,47 @@ def squared_turn(motion: np.ndarray, heading: float, limit: float) -> float | No
     return math.degrees(turn + correction)
 
 
+def past_stops(centres: np.ndarray, motion: np.ndarray, stops: np.ndarray, reach_mm: float = 400.0,
+               half_width_mm: float = 150.0, turn_rad: float = math.radians(30.0)) -> np.ndarray:
+    """Which drives of ``motion`` (3,) from ``centres`` (N, 3) pass where a training
+    move was stopped: a stop (S, 3) is a pose from which the robot could not go on
+    ahead (the sonar heard something within its range, or it stalled), so a drive
+    facing within ``turn_rad`` of the stop's heading whose path comes up to
+    ``reach_mm`` past it, within ``half_width_mm`` of its line, is likely stopped
+    too. Free space alone does not tell: a training robot's centre went to the
+    grid pose in front of a box from the side, and driving there facing the box
+    ends the move early (traced: 7 of an oracle run's 25 actions on the default
+    arena ended so, each followed by a back-off)."""
+    from scipy.spatial import cKDTree
+
+    stopped = np.zeros(len(centres), dtype=bool)
+    length = math.hypot(motion[0], motion[1])
+    if len(stops) == 0 or length < 1.0:
+        return stopped
+    fractions = np.linspace(0.0, 1.0, max(2, int(length / 50.0) + 1))
+    tree = cKDTree(centres[:, :2])
+    heading = centres[:, 2] + 0.5 * motion[2]
+    steps = motion[None, :] * np.column_stack([fractions, fractions, np.zeros_like(fractions)])  # (F, 3)
+    for stop in stops:
+        near = np.asarray(tree.query_ball_point(stop[:2], length + reach_mm + half_width_mm), dtype=np.int64)
+        near = near[~stopped[near]]
+        near = near[np.abs(wrap(heading[near] - stop[2])) <= turn_rad]
+        if len(near) == 0:
+            continue
+        c, s = math.cos(stop[2]), math.sin(stop[2])
+        points = compose(centres[near, None, :], steps)  # (K, F, 3)
+        dx, dy = points[..., 0] - stop[0], points[..., 1] - stop[1]
+        along, aside = dx * c + dy * s, dy * c - dx * s
+        stopped[near[np.any((along >= 0.0) & (along <= reach_mm) & (np.abs(aside) <= half_width_mm), axis=1)]] = True
+    return stopped
+
+
 class LatticePlanner:
     """Value iteration over (free cell, heading bin) for the actions' typical motions."""
 
     def __init__(self, free: FreeSpace, motions: np.ndarray, selectable: np.ndarray, headings: int = 16,
-                 discount: float = 0.95, goal_value: float = 100.0, reopen_after: int = 0) -> None:
+                 discount: float = 0.95, goal_value: float = 100.0, reopen_after: int = 0,
+                 stops: np.ndarray | None = None, stop_cost: float = 2.0) -> None:
         if headings < 1:
             raise LearningError("the planning lattice needs at least one heading")
         self.free = free
@@ -125,8 +167,13 @@ class LatticePlanner:
         self.centres = np.column_stack([np.repeat(centres_xy, self.headings, axis=0),
                                         np.tile(wrap(bins * 2 * math.pi / self.headings), n_cells)])
         self.successor = np.tile(np.arange(self.n_states)[:, None], (1, len(self.motions)))
+        self.stops = np.zeros((0, 3)) if stops is None else np.asarray(stops, dtype=np.float64).reshape(-1, 3)
+        self.gain = np.full(self.successor.shape, self.discount)  # (state, action): the successor's value's factor
         for a in np.flatnonzero(self.selectable):
             self.successor[:, a] = self._reach(a)
+            if self.motions[a, 0] > 0.0 and len(self.stops):
+                risky = past_stops(self.centres, self.motions[a], self.stops)
+                self.gain[risky, a] = self.discount ** (1.0 + float(stop_cost))
         self.values = np.zeros(self.n_states)
         self._goals = np.zeros(0, dtype=np.int64)
         self.reopen_after = int(reopen_after)  # actions a blocked way stays blocked (0: for good)
@@ -175,10 +222,11 @@ class LatticePlanner:
     def solve(self, max_sweeps: int = 10_000, threshold: float = 1e-6) -> int:
         """Value iteration to convergence from the current values."""
         chosen = self.successor[:, self.selectable]
+        gain = self.gain[:, self.selectable]
         values = self.values.copy()
         values[self._goals] = self.goal_value
         for sweep in range(1, max_sweeps + 1):
-            new = self.discount * values[chosen].max(axis=1)
+            new = (gain * values[chosen]).max(axis=1)
             new[self._goals] = self.goal_value
             change = float(np.max(np.abs(new - values)))
             values = new
@@ -189,7 +237,7 @@ class LatticePlanner:
 
     def q(self, states: np.ndarray) -> np.ndarray:
         """(N, A) action values of lattice states; -inf for actions never chosen."""
-        q = self.discount * self.values[self.successor[states]]
+        q = self.gain[states] * self.values[self.successor[states]]
         return np.where(self.selectable[None, :], q, -np.inf)
 
     def belief_q(self, poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -203,11 +251,21 @@ class LatticePlanner:
         w = weights[known]
         return w @ np.where(np.isfinite(q), q, 0.0) / w.sum() + np.where(self.selectable, 0.0, -np.inf)
 
-    def block(self, state: int, action: int) -> None:
-        """The action went nowhere from this lattice state: learn it and replan."""
-        if self.successor[state, action] != state:
-            self._blocked[(state, action)] = (int(self.successor[state, action]), self._actions)
-            self.successor[state, action] = state
+    def block(self, state: int, action: int, around: bool = False) -> None:
+        """The action went nowhere from this lattice state: learn it and replan. With
+        ``around``, a drive ends blocked from every state whose path the same way passes
+        where this one was stopped (``past_stops`` from halfway along its motion)."""
+        states = np.array([state])
+        if around and self.motions[action, 0] > 0.0:
+            stop = compose(self.centres[state], 0.5 * self.motions[action])
+            states = np.union1d(states, np.flatnonzero(past_stops(self.centres, self.motions[action], stop[None])))
+        changed = False
+        for s in states.tolist():
+            if self.successor[s, action] != s:
+                self._blocked[(s, action)] = (int(self.successor[s, action]), self._actions)
+                self.successor[s, action] = s
+                changed = True
+        if changed:
             self.solve()
 
     def acted(self) -> None:

@@ -1,0 +1,66 @@
+"""The pose planner's lattice learns where training moves were stopped."""
+
+import math
+
+import numpy as np
+import pytest
+
+from brain.learning.pose_map import MapSettings
+from brain.learning.pose_model import PoseModel
+from brain.learning.pose_planner import FreeSpace, LatticePlanner, past_stops
+from tests.synthetic_rooms import ACTIONS, MOTIONS, SETTINGS
+
+MOVE = np.array(MOTIONS["move"])
+EAST, NORTH = 0.0, math.pi / 2
+
+
+def test_a_drive_is_stopped_where_a_training_move_the_same_way_was():
+    stop = np.array([[1000.0, 0.0, EAST]])  # a training move east ended here: something lies ahead
+    drives = np.array([
+        [600.0, 0.0, EAST],  # east into it: stopped
+        [950.0, 100.0, EAST + math.radians(20)],  # starting a little past it, nearly the same way: stopped
+        [400.0, 0.0, EAST],  # east, but ending 100 mm short of it: free
+        [600.0, 300.0, EAST],  # a lane beside it: free
+        [1000.0, -400.0, NORTH],  # across its line, facing another way: free
+        [1600.0, 0.0, EAST],  # beyond what stopped it: free
+        [1400.0, 0.0, math.pi],  # towards it from the other side: free
+    ])
+    assert past_stops(drives, MOVE, stop).tolist() == [True, True, False, False, False, False, False]
+    assert not past_stops(drives, np.array(MOTIONS["left"]), stop).any()  # a turn drives nowhere
+    assert not past_stops(drives, MOVE, np.zeros((0, 3))).any()
+
+
+def _corridor_planner(stops):
+    """A straight corridor east along y = 0 that training robots drove both ways."""
+    xs = np.arange(0.0, 3001.0, 100.0)
+    poses = np.vstack([np.column_stack([xs, np.zeros_like(xs), np.full_like(xs, h)]) for h in (EAST, math.pi)])
+    motions = np.array([MOTIONS[a] for a in ACTIONS])
+    return LatticePlanner(FreeSpace(poses, [], 100.0), motions, np.ones(3, dtype=bool), 16, stops=stops)
+
+
+def test_a_drive_past_a_training_stop_costs_the_plan_more_actions():
+    free = _corridor_planner(None)
+    stopped = _corridor_planner(np.array([[2000.0, 0.0, EAST]]))
+    at = free.states_of(np.array([[1650.0, 50.0, EAST], [2450.0, 50.0, math.pi]]))
+    move = ACTIONS.index("move")
+    assert (stopped.successor == free.successor).all()  # a stop is no wall: the way may be open
+    goal = free.states_of(np.array([[2650.0, 50.0, EAST]]))
+    for planner in (free, stopped):
+        planner.aim_at(goal)
+    assert free.values[at[0]] > 0
+    # both drives east, to 150 mm past the stop and on from there, cost 2 actions more
+    assert stopped.values[at[0]] == pytest.approx(free.values[at[0]] * 0.95 ** 4)
+    assert stopped.q(at[1:])[0, move] == pytest.approx(free.q(at[1:])[0, move])  # west: as before
+
+
+def test_the_model_stops_are_the_poses_after_blocked_forward_moves():
+    n = 6
+    poses = np.column_stack([np.arange(n) * 500.0, np.zeros(n), np.zeros(n)])
+    taken = np.array([ACTIONS.index(a) for a in ("move", "left", "move", "move", "right", "move")])
+    blocked = np.array([True, True, True, True, False, True])  # a turn; the last has no picture after it
+    segments = np.array([0, 0, 0, 1, 1, 1])  # picture 3 opens another segment: 2 has none after it either
+    model = PoseModel(SETTINGS, MapSettings(), poses, np.zeros((n, SETTINGS.descriptor_length), np.float32),
+                      [f"p{i}" for i in range(n)], segments, taken, blocked, ACTIONS,
+                      np.array([MOTIONS[a] for a in ACTIONS]), match_scales=(0.1, 0.1))
+    assert model.stops().tolist() == [poses[1].tolist(), poses[4].tolist()]
+
