@@ -42,6 +42,7 @@ class RunResult:
     goal_error: tuple | None = None  # (mm, deg) of the goal pose the navigator took from the goal picture
     beliefs: list = field(default_factory=list)  # per picture: the belief (x_mm, y_mm, theta_deg) in the world frame
     belief_error_mm: list = field(default_factory=list)  # per picture: how far the belief lay from the truth
+    steps: list = field(default_factory=list)  # per action reported to the navigator: "name:outcome" (back-offs too)
 
     @property
     def success(self) -> bool:
@@ -86,7 +87,10 @@ def navigate_once(session: RobotSession, navigator_factory, scenario: str, start
         return RunResult(scenario, start, goal, method, run, False, False, 0, 0.0, f"no plan: {exc}", error_mm)
     truth = arena.body.truth_log
     first = len(truth) if truth is not None else 0
-    tracked = TrackedNavigator(navigator, arena.body, map_to_world) if map_to_world is not None else navigator
+    if map_to_world is not None:
+        tracked = TrackedNavigator(navigator, arena.body, map_to_world)
+    else:
+        tracked = navigator if isinstance(navigator, _PassThrough) else LoggedNavigator(navigator, arena.body)
     goal_error = None
     if map_to_world is not None and getattr(navigator, "goal_pose", None) is not None:
         x, y, theta = compose(np.asarray(map_to_world, dtype=np.float64), navigator.goal_pose)
@@ -98,7 +102,8 @@ def navigate_once(session: RobotSession, navigator_factory, scenario: str, start
     return RunResult(scenario, start, goal, method, run, behaviour.status is Status.SUCCESS,
                      error_mm <= AT_GOAL_MM and error_deg <= AT_GOAL_DEG, behaviour.actions_taken,
                      behaviour.elapsed_s, behaviour.reason, error_mm, trail,
-                     list(getattr(tracked, "localized", [])), goal_error, *_belief_notes(navigator, tracked))
+                     list(getattr(tracked, "localized", [])), goal_error, *_belief_notes(navigator, tracked),
+                     steps=list(tracked.steps))
 
 
 def _belief_notes(navigator, tracked) -> tuple[list, list]:
@@ -122,11 +127,13 @@ def scenario_runs(world) -> list[tuple[str, str, str]]:
 
 class _PassThrough:
     """Hands the goal test, the action choice and the reports to the navigator
-    inside; a subclass changes what ``observe`` does."""
+    inside, and writes down every action reported and how it ended (``steps``);
+    a subclass changes what ``observe`` does."""
 
     def __init__(self, navigator, body) -> None:
         self.navigator = navigator
         self.body = body
+        self.steps: list[str] = []
 
     @property
     def at_goal(self) -> bool:
@@ -136,7 +143,15 @@ class _PassThrough:
         return self.navigator.next_action()
 
     def report(self, action: str, outcome: str) -> None:
+        self.steps.append(f"{action}:{outcome}")
         self.navigator.report(action, outcome)
+
+
+class LoggedNavigator(_PassThrough):
+    """A navigator as it is, its actions written down."""
+
+    def observe(self, image, odom_pose=None):
+        return self.navigator.observe(image, odom_pose)
 
 
 class OracleNavigator(_PassThrough):

@@ -33,6 +33,9 @@ def test_benchmark_navigation_end_to_end(tmp_path):
         assert "beliefs" not in r
         assert len(r["belief_error_mm"]) == (len(r["localized"]) if r["method"] == "pose-map" else 0)
         assert all((e <= 500.0) >= ok for e, ok in zip(r["belief_error_mm"], r["localized"]))
+        # every action reported to the navigator and how it ended; the enforced back-offs are no chosen action
+        assert sum(not step.startswith("obstacle:") for step in r["steps"]) == r["actions"]
+        assert all(step.partition(":")[2] in ("done", "stalled", "obstacle", "timeout") for step in r["steps"])
     trails = sorted((out / "trails").glob("*.png"))
     assert len(trails) == 16 and cv2.imread(str(trails[0])) is not None
     assert (out / "dataset" / "truth.csv").exists()
