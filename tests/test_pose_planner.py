@@ -27,6 +27,7 @@ def test_a_drive_is_stopped_where_a_training_move_the_same_way_was():
     ])
     assert past_stops(drives, MOVE, stop).tolist() == [True, True, False, False, False, False, False]
     assert not past_stops(drives, np.array(MOTIONS["left"]), stop).any()  # a turn drives nowhere
+    assert not past_stops(drives + [500.0, 0.0, 0.0], -MOVE, stop).any()  # nor does a drive backwards past it
     assert not past_stops(drives, MOVE, np.zeros((0, 3))).any()
 
 

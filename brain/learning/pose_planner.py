@@ -110,8 +110,9 @@ def squared_turn(motion: np.ndarray, heading: float, limit: float) -> float | No
 
 def past_stops(centres: np.ndarray, motion: np.ndarray, stops: np.ndarray, reach_mm: float = 400.0,
                half_width_mm: float = 150.0, turn_rad: float = math.radians(30.0)) -> np.ndarray:
-    """Which drives of ``motion`` (3,) from ``centres`` (N, 3) pass where a training
-    move was stopped: a stop (S, 3) is a pose from which the robot could not go on
+    """Which drives forward of ``motion`` (3,) from ``centres`` (N, 3) pass where a
+    training move was stopped (none for a turn or a drive backwards): a stop (S, 3)
+    is a pose from which the robot could not go on
     ahead (the sonar heard something within its range, or it stalled), so a drive
     facing within ``turn_rad`` of the stop's heading whose path comes up to
     ``reach_mm`` past it, within ``half_width_mm`` of its line, is likely stopped
@@ -123,7 +124,7 @@ def past_stops(centres: np.ndarray, motion: np.ndarray, stops: np.ndarray, reach
 
     stopped = np.zeros(len(centres), dtype=bool)
     length = math.hypot(motion[0], motion[1])
-    if len(stops) == 0 or length < 1.0:
+    if len(stops) == 0 or length < 1.0 or motion[0] <= 0.0:
         return stopped
     fractions = np.linspace(0.0, 1.0, max(2, int(length / 50.0) + 1))
     tree = cKDTree(centres[:, :2])
@@ -167,13 +168,11 @@ class LatticePlanner:
         self.centres = np.column_stack([np.repeat(centres_xy, self.headings, axis=0),
                                         np.tile(wrap(bins * 2 * math.pi / self.headings), n_cells)])
         self.successor = np.tile(np.arange(self.n_states)[:, None], (1, len(self.motions)))
-        self.stops = np.zeros((0, 3)) if stops is None else np.asarray(stops, dtype=np.float64).reshape(-1, 3)
+        stops = np.zeros((0, 3)) if stops is None else np.asarray(stops, dtype=np.float64).reshape(-1, 3)
         self.gain = np.full(self.successor.shape, self.discount)  # (state, action): the successor's value's factor
         for a in np.flatnonzero(self.selectable):
             self.successor[:, a] = self._reach(a)
-            if self.motions[a, 0] > 0.0 and len(self.stops):
-                risky = past_stops(self.centres, self.motions[a], self.stops)
-                self.gain[risky, a] = self.discount ** (1.0 + float(stop_cost))
+            self.gain[past_stops(self.centres, self.motions[a], stops), a] = self.discount ** (1.0 + float(stop_cost))
         self.values = np.zeros(self.n_states)
         self._goals = np.zeros(0, dtype=np.int64)
         self.reopen_after = int(reopen_after)  # actions a blocked way stays blocked (0: for good)
@@ -256,7 +255,7 @@ class LatticePlanner:
         ``around``, a drive ends blocked from every state whose path the same way passes
         where this one was stopped (``past_stops`` from halfway along its motion)."""
         states = np.array([state])
-        if around and self.motions[action, 0] > 0.0:
+        if around:
             stop = compose(self.centres[state], 0.5 * self.motions[action])
             states = np.union1d(states, np.flatnonzero(past_stops(self.centres, self.motions[action], stop[None])))
         changed = False
