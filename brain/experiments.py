@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Callable
 
 from brain.config import BrainConfig
+from brain.learning.errors import LearningError
 from brain.experiment_results import (METHOD_LABELS, method_totals, results_table, wilson_interval,
                                       write_results_json, write_trails)
 from brain.navigation_run import (AT_GOAL_DEG, AT_GOAL_MM, OracleNavigator, RunResult, TrackedNavigator,
@@ -167,6 +168,10 @@ def _navigate(config: BrainConfig, out: Path, steps: int, runs: int, methods: li
     from brain.worlds import with_world
 
     model, map_report, w2m = built
+    if "oracle" in methods and w2m is None:
+        raise LearningError(f"{model_folder}: the oracle row needs the simulator's truth of the model's pictures "
+                            "(truth.csv beside each dataset) and none was found: run from the folder the model was "
+                            "made in (its picture paths are relative to it), or drop --planner oracle")
     navigation_config = with_world(config, test_world)
     shortest: dict[tuple[str, str], int | None] = {}
     began = time.perf_counter()

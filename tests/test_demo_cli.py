@@ -85,6 +85,16 @@ def test_benchmark_navigation_end_to_end(tmp_path):
         "--map-from-truth"])
     assert refused.exit_code == 2 and "--map-from-truth or --map-option with --model" in refused.output
 
+    # a model whose pictures' truth cannot be found (run from elsewhere than where it was made): the oracle
+    # cannot run, and says so before any navigation
+    (out / "dataset" / "truth.csv").rename(tmp_path / "truth.csv")
+    blind = CliRunner().invoke(benchmark, [
+        "navigation", "--config", str(config), "--runs", "1", "--out", str(tmp_path / "blind"),
+        "--model", str(out / "model"), "--planner", "oracle", "--workers", "1"])
+    assert type(blind.exception).__name__ == "LearningError"
+    assert "the oracle row needs the simulator's truth" in str(blind.exception)
+    assert not (tmp_path / "blind" / "results.json").exists()
+
 
 def test_map_options_are_read_as_their_settings_types():
     from brain.commands.demo import _map_options
