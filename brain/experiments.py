@@ -30,7 +30,8 @@ from brain.experiment_results import (METHOD_LABELS, method_totals, results_tabl
 from brain.navigation_run import (AT_GOAL_DEG, AT_GOAL_MM, OracleNavigator, RunResult, TrackedNavigator,
                                   navigate_once, pose_error, scenario_runs)
 from brain.session import RobotSession
-from brain.training import train, true_pose_at, write_ground_truth
+from brain.ground_truth import true_pose_at, write_ground_truth
+from brain.training import train
 
 __all__ = ["AT_GOAL_DEG", "AT_GOAL_MM", "METHOD_LABELS", "ExperimentConsole", "OracleNavigator", "RunResult",
            "TrackedNavigator", "method_totals", "missing_pose_map", "navigate_once", "pose_error", "results_table",

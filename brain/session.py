@@ -30,6 +30,7 @@ from body.controller import BodyController
 from body.fakerobot import fake_robot, register_fake_robot, unregister_fake_robot
 from brain.config import BrainConfig, ConfigError
 from brain.errors import TrainingError
+from brain.ground_truth import write_ground_truth
 from brain.loop import Brain
 from memory import names
 from memory.clock import Clock, RealClock, VirtualClock
@@ -203,9 +204,8 @@ class RobotSession:
         with self.clock.participant():
             if self.brain is not None:
                 self.brain.shutdown()
-            if self.recorder is not None:
-                self.recorder.close()
-                self.recorder = None
+            self._close_recorder()
+            self.recorder = None
             while self._closers:
                 closer = self._closers.pop()
                 try:
@@ -228,11 +228,25 @@ class RobotSession:
 
     # -- modes -------------------------------------------------------------------
     def _open_recorder(self, dataset: str | Path | None) -> DatasetWriter:
-        if self.recorder is not None:
-            self.recorder.close()
+        self._close_recorder()
         self.recorder = DatasetWriter(dataset or self.config.training.dataset, write_behind=True)
         self.memory.put(names.DATASET_SIZE, len(self.recorder))
         return self.recorder
+
+    def _close_recorder(self) -> None:
+        """Close the dataset being recorded (if open) and, on the simulator, write beside
+        it where each picture this session recorded was really taken (``truth.csv``)."""
+        recorder = self.recorder
+        if recorder is None or recorder.closed:
+            return
+        recorder.close()
+        if self.arena is not None and self.arena.body.truth_log is not None:
+            write_ground_truth(recorder.folder, self.arena.body.truth_log, recorder.session)
+
+    def finish_recording(self) -> None:
+        """Stop recording and close the dataset; not while the Brain loop runs (it may write)."""
+        self.set_recording(False)
+        self._close_recorder()
 
     def body_shape(self) -> BodyShape | None:
         """The robot's footprint and sonar ring, from its parameters (what the

@@ -154,6 +154,10 @@ class DatasetWriter:
             os.fsync(self._log.fileno())
             self._synced_at = now
 
+    @property
+    def closed(self) -> bool:
+        return self._log.closed
+
     def close(self) -> None:
         """Flush the log; pictures still being written are finished first (their
         rows were never written: a picture without a row, as after a kill)."""
