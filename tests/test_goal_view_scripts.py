@@ -51,3 +51,14 @@ def test_goal_views_measures_each_picture_against_its_goal_picture():
         if "turn_error_deg" in row:
             assert abs(row["turn_error_deg"]) < 45.0 and "aside_cue_deg" in row
     assert script.views("default", 2, 5) == rows  # seeded
+
+
+def test_place_days_bins_pictures_by_their_best_compass_distance():
+    rows = [{"compass": 0.15, "first_right": True, "weight_right": 0.9},
+            {"compass": 0.18, "first_right": False, "weight_right": 0.5},
+            {"compass": 0.62, "first_right": False, "weight_right": 0.1}]
+    with loaded_script("place_days") as script:
+        bins = script.by_compass(rows)
+    assert [(b["from"], b["to"], b["pictures"]) for b in bins] == [(0.1, 0.2, 2), (0.6, 0.7, 1)]
+    assert bins[0]["first_right"] == 0.5 and bins[0]["weight_right"] == pytest.approx(0.7)
+    assert bins[1]["first_right"] == 0.0
