@@ -361,7 +361,7 @@ class RobotSession:
 
     def run_mode(self, on_cycle: Callable[[], None] | None = None, max_cycles: int | None = None) -> list[Behaviour]:
         """Run the Brain until the current mode's behaviours finished."""
-        with self.clock.participant():
+        with self.clock.participant(), self.clock.on_one_cpu():
             self.brain.run(until=self.brain.mode_finished, on_cycle=on_cycle, max_cycles=max_cycles)
         return self.brain.mode_behaviours
 

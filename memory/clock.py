@@ -39,6 +39,8 @@ import time
 from contextlib import contextmanager
 from typing import Callable, Iterator, Protocol
 
+from memory.one_cpu import PROCESS_CPUS, current_cpu, run_anywhere, set_cpus
+
 
 class Clock(Protocol):
     def now(self) -> float:
@@ -58,6 +60,8 @@ class Clock(Protocol):
     def start_thread(self, target: Callable[[], None], name: str) -> threading.Thread: ...
 
     def join(self, thread: threading.Thread, timeout: float | None = None) -> bool: ...
+
+    def on_one_cpu(self): ...
 
 
 class RealClock:
@@ -94,11 +98,15 @@ class RealClock:
         thread.join(timeout)
         return not thread.is_alive()
 
+    @contextmanager
+    def on_one_cpu(self) -> Iterator[None]:
+        yield  # real time: the threads wait on the hardware, not on each other
+
 
 class _Participant:
     """One participant thread's place in the run order and what it waits for."""
 
-    __slots__ = ("order", "depth", "gate", "predicate", "deadline", "waiting", "result")
+    __slots__ = ("order", "depth", "gate", "predicate", "deadline", "waiting", "result", "native_id", "pinned")
 
     def __init__(self, order: int) -> None:
         self.order = order  # registration rank: among threads due at one instant, lower runs first
@@ -109,6 +117,8 @@ class _Participant:
         self.deadline = math.inf  # [s] of the clock
         self.waiting = True  # a new participant waits for its first turn
         self.result: bool | None = True
+        self.native_id = 0  # the thread's id for the scheduler (``memory.one_cpu``), once it runs
+        self.pinned = False  # kept on the clock's one CPU
 
 
 TICKS_PER_S = 1_000_000  # a virtual deadline's resolution: 1 us
@@ -145,6 +155,8 @@ class VirtualClock:
         self._next_rank = 0
         self._runner: _Participant | None = None  # the one participant running now
         self._outside: dict[int, float] = {}  # non-participant waiter -> deadline [s]
+        self._cpu: int | None = None  # while ``on_one_cpu``: the CPU every participant runs on
+        self._one_cpu_depth = 0
 
     def now(self) -> float:
         return self._now
@@ -186,6 +198,7 @@ class VirtualClock:
             if fresh:
                 record = self._register()
                 self._by_thread[me] = record
+                self._pin_me(record)
                 if self._runner is None:
                     self._dispatch()
         if fresh:
@@ -219,6 +232,7 @@ class VirtualClock:
             with self._lock:
                 self._by_thread[ident] = record
                 record.depth = 1
+                self._pin_me(record)
             record.gate.acquire()  # our first turn
             try:
                 target()
@@ -244,7 +258,40 @@ class VirtualClock:
             return self.wait_for(lambda: not thread.is_alive(), timeout)
         return self.wait_for(finished.is_set, timeout)
 
+    @contextmanager
+    def on_one_cpu(self) -> Iterator[None]:
+        """While the block runs, every participant (and every one that joins) runs on the
+        CPU the caller runs on now: they take turns anyway, and a hand-over within one
+        core costs a third of one across cores (``memory.one_cpu``). Afterwards they may
+        run anywhere again. Nothing is pinned with fewer than two CPUs to choose from."""
+        with self._lock:
+            self._one_cpu_depth += 1
+            if self._one_cpu_depth == 1 and PROCESS_CPUS is not None and len(PROCESS_CPUS) > 1:
+                self._cpu = current_cpu()
+                for record in self._order:
+                    if self._cpu is not None and record.native_id:
+                        set_cpus(record.native_id, {self._cpu})
+                        record.pinned = True
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._one_cpu_depth -= 1
+                if not self._one_cpu_depth:
+                    self._cpu = None
+                    for record in self._order:
+                        if record.pinned:
+                            set_cpus(record.native_id, PROCESS_CPUS)
+                            record.pinned = False
+
     # -- the scheduler (all under self._lock) ----------------------------------------
+    def _pin_me(self, record: _Participant) -> None:
+        """A thread becoming a participant: known by its id, on the one CPU if there is one."""
+        record.native_id = threading.get_native_id()
+        if self._cpu is not None:
+            set_cpus(0, {self._cpu})
+            record.pinned = True
+
     def _register(self) -> _Participant:
         record = _Participant(self._next_rank)
         self._next_rank += 1
@@ -254,6 +301,9 @@ class VirtualClock:
     def _retire(self, me: int, record: _Participant) -> None:
         if self._by_thread.get(me) is record:
             del self._by_thread[me]
+        if record.pinned:  # this thread lives on, no participant: anywhere again
+            run_anywhere()
+            record.pinned = False
         if record in self._order:
             self._order.remove(record)
         if self._runner is record:

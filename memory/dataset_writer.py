@@ -35,6 +35,7 @@ from typing import Sequence
 import cv2
 import numpy as np
 
+from memory.one_cpu import run_anywhere
 from memory.store import Deferred
 from memory.dataset_format import (LEGACY_LOG_COLUMNS, LOG_COLUMNS, LOG_FILE, PICTURES_DIR, WRITTEN_OUTCOMES,
                                    DatasetError, Record, columns_of_header, fields_of, parse_row, split_lines)
@@ -91,7 +92,8 @@ class DatasetWriter:
         new_file = not self._log_path.exists() or self._log_path.stat().st_size == 0
         self._log = open(self._log_path, "a", newline="", encoding="utf-8")
         self._csv = csv.writer(self._log)
-        self._pictures = ThreadPoolExecutor(1, thread_name_prefix="dataset-pictures") if write_behind else None
+        self._pictures = (ThreadPoolExecutor(1, thread_name_prefix="dataset-pictures", initializer=run_anywhere)
+                          if write_behind else None)  # no participant: not kept on the simulator's one CPU
         self._writing: dict[int, Future] = {}  # seq -> its picture being written
         self._synced_at = -math.inf  # [s] of time.monotonic
         if new_file:

@@ -77,3 +77,45 @@ def test_real_clock_wait_for_wakes_on_notify():
     timer.start()
     assert clock.wait_for(lambda: bool(flag), timeout=5.0)
     assert not clock.wait_for(lambda: False, timeout=0.01)
+
+
+def test_participants_share_one_cpu_while_on_one_cpu_and_no_other_thread_does():
+    import os
+
+    import pytest
+
+    from memory.one_cpu import PROCESS_CPUS, run_anywhere
+
+    if PROCESS_CPUS is None or len(PROCESS_CPUS) < 2:
+        pytest.skip("needs two CPUs and Linux's sched_setaffinity")
+    clock = VirtualClock()
+    seen = {}
+    stop = threading.Event()
+
+    def worker():  # a participant that lives on after the block
+        seen["worker"] = os.sched_getaffinity(0)
+        seen["worker_id"] = threading.get_native_id()
+        clock.wait_for(stop.is_set, None)
+
+    def helper():  # no participant, started by one: it undoes the pin it inherited
+        run_anywhere()
+        seen["helper"] = os.sched_getaffinity(0)
+
+    with clock.participant():
+        early = clock.start_thread(lambda: clock.wait_for(stop.is_set, None), "early")
+        with clock.on_one_cpu():
+            seen["main"] = os.sched_getaffinity(0)
+            late = clock.start_thread(worker, "late")
+            clock.sleep(1.0)
+            plain = threading.Thread(target=helper)
+            plain.start()
+            plain.join()
+            seen["early"] = os.sched_getaffinity(early.native_id)
+        seen["after"] = os.sched_getaffinity(0)
+        seen["worker_after"] = os.sched_getaffinity(seen["worker_id"])
+        stop.set()
+        clock.notify()
+        clock.join(early, 5.0)
+        clock.join(late, 5.0)
+    assert len(seen["main"]) == 1 and seen["worker"] == seen["main"] == seen["early"]
+    assert seen["helper"] == seen["after"] == seen["worker_after"] == set(PROCESS_CPUS)
