@@ -5,13 +5,15 @@ thread to thread several times per simulated 100 ms (the fake Pioneer's cycle,
 the client's link, the Brain loop). Spread over cores, every hand-over wakes a
 thread on another core, and the interpreter's lock follows it there: measured
 on this project's 2-core machines, 26 us a hand-over across cores against 9 us
-on one, and a 1000-action simulated training 13.5 s against 11.2 s with the
-participants on one CPU (its picture writer, no participant, on any). Nothing
-is lost by it: the participants never run at the same time anyway.
+on one; a 2500-action simulated training took 28.0 s spread and 21.7-23.3 s with
+the participants on one CPU (its picture writer, no participant, on any), in
+the same hour. Nothing is lost by it: the participants never run at the same
+time anyway.
 
 Linux only (``os.sched_setaffinity`` on thread ids); elsewhere nothing is pinned.
 A thread inherits its creator's CPUs, so a worker thread started by a pinned
-participant calls ``run_anywhere()`` first.
+participant calls ``run_anywhere()`` first (a library's own threads started
+lazily from a participant, such as OpenCV's pool, stay on that CPU).
 """
 
 from __future__ import annotations
