@@ -83,11 +83,15 @@ def _navigate_share(setting: RunSetting, share: list[tuple[int, PlannedRun]], re
     each result onto the ``results`` queue as (index, result, seconds), then
     (None, None, None); (None, the exception, None) if it fails. It stops before
     its next run once ``parent_pid`` is no longer its parent: a parent killed
-    outright cannot end its daemon workers, which would run on for nobody."""
+    outright cannot end its daemon workers, which would run on for nobody. Nor
+    would they end then: the other worker holds the queue's pipe open, no one
+    reads it, and a process waits at exit until its queued results are written
+    (seen: two such workers hung for 40 minutes, 300 MB each), so they are dropped."""
     try:
         with RobotSession(setting.navigation_config) as session:
             for index, planned in share:
                 if os.getppid() != parent_pid:
+                    results.cancel_join_thread()
                     return
                 results.put((index, *_navigate(session, setting, planned)))
         results.put((None, None, None))

@@ -70,7 +70,14 @@ def test_a_worker_whose_parent_is_gone_stops_before_its_next_run(monkeypatch):
     class _Setting:
         navigation_config = None
 
-    results = queue.Queue()
+    class _Results(queue.Queue):
+        dropped = False
+
+        def cancel_join_thread(self):  # multiprocessing.Queue's: exit without writing what is queued
+            self.dropped = True
+
+    results = _Results()
     pool._navigate_share(_Setting(), [(0, "a"), (1, "b"), (2, "c"), (3, "d")], results, parent_pid=100)
     assert ran == ["a", "b"]
     assert [results.get_nowait() for _ in range(results.qsize())] == [(0, "r", 1.0), (1, "r", 1.0)]
+    assert results.dropped  # nobody reads them: the worker must not wait at exit to write them
