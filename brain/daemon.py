@@ -140,7 +140,7 @@ class BrainDaemon:
             self.notifier.status(f"connected to {self.config.robot.port}")
             log.info("robot-brain running; control socket %s", self.config.daemon.socket)
             try:
-                with session.clock.participant():
+                with session.clock.participant(), session.clock.on_one_cpu():
                     session.brain.run(until=lambda: signals.requested or self._quit,
                                       on_cycle=self.control_commands)
             finally:
