@@ -166,16 +166,17 @@ class Escape:
             self.wedge.escaped += self._escaping
             self._escaping = False
 
-    def choose(self, steps: Mapping[str, tuple[float, float]], clear, rng: np.random.Generator) -> str:
-        """The escape among ``steps`` (name -> (distance_mm, rotation_deg)); ``clear()``:
-        the names whose sweep the sonar finds clear (``clear_actions``)."""
+    def choose(self, steps: Mapping[str, tuple[float, float]], ranges_mm: Mapping[int, float] | None,
+               shape: BodyShape | None, rng: np.random.Generator) -> str:
+        """The escape among ``steps`` (name -> (distance_mm, rotation_deg)), the sonar's
+        latest ``ranges_mm`` telling which sweeps of ``shape`` are clear (``clear_actions``)."""
         if not self._escaping:
             self._escaping = True
             self.wedge.escapes += 1
         forward = [n for n, (distance, _) in steps.items() if distance > 0]
         if self._last_blocked_safety and forward and not self._tries.get(forward[0]):
             return forward[0]
-        clear_names = clear()
+        clear_names = clear_actions(steps, ranges_mm, shape)
         last_turned = self._last_blocked in steps and steps[self._last_blocked][0] == 0
         other = [n for n, (distance, _) in steps.items() if (distance == 0) != last_turned]
         names = other or list(steps)

@@ -124,7 +124,7 @@ class Explore(Behaviour):
             if self.map is not None and pose is not None:
                 self.map.saw(pose)
             if self.escape.wedged:
-                name = self.escape.choose(self.actions.steps, self._clear, self.rng)
+                name = self.escape.choose(self.actions.steps, self._latest(names.ROBOT_SONAR), self.shape, self.rng)
             elif self.map is not None and pose is not None:
                 name = self._frontier_choice(pose)
             else:

@@ -22,7 +22,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from behaviors.base import ActionResult, ActionSet, Behaviour, Status
-from behaviors.escape import BodyShape, Escape, clear_actions
+from behaviors.escape import BodyShape, Escape
 from behaviors.picture import picture_before_action
 from memory import names
 from memory.clock import Clock
@@ -141,7 +141,8 @@ class NavigateToGoal(Behaviour):
             self.reason = f"reached the goal after {self.actions_taken} actions in {self.elapsed_s:.0f} s"
             return Status.SUCCESS
         if self.escape.wedged:
-            name = self.escape.choose(self.actions.steps, self._clear, self.rng)
+            sonar = self.memory.latest(names.ROBOT_SONAR)
+            name = self.escape.choose(self.actions.steps, None if sonar is None else sonar.value, self.shape, self.rng)
             self.request = self.actions.request(name, self.name, timeout_s=self.timeout_s)
             return Status.RUNNING
         choice = self.navigator.next_action()
@@ -150,10 +151,6 @@ class NavigateToGoal(Behaviour):
         if getattr(choice, "rotation_deg", None) is not None:  # a turn squared to the lattice: still the same action
             self.request = replace(self.request, rotation_deg=float(choice.rotation_deg))
         return Status.RUNNING
-
-    def _clear(self) -> list[str]:
-        sonar = self.memory.latest(names.ROBOT_SONAR)
-        return clear_actions(self.actions.steps, None if sonar is None else sonar.value, self.shape)
 
     def on_result(self, result: ActionResult) -> None:
         self.escape.saw(result)

@@ -268,8 +268,9 @@ class VirtualClock:
             self._one_cpu_depth += 1
             if self._one_cpu_depth == 1 and PROCESS_CPUS is not None and len(PROCESS_CPUS) > 1:
                 self._cpu = current_cpu()
+            if self._one_cpu_depth == 1 and self._cpu is not None:
                 for record in self._order:
-                    if self._cpu is not None and record.native_id:
+                    if record.native_id:
                         set_cpus(record.native_id, {self._cpu})
                         record.pinned = True
         try:
