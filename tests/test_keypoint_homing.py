@@ -149,3 +149,25 @@ def test_a_robot_turned_at_the_goal_believing_it_straight_stays_by_the_homograph
     here = np.array([GOAL[0], GOAL[1], math.radians(GOAL[2])])
     place = checks.goal_elsewhere(_picture((2500.0, 2500.0, 80.0)), here, here)
     assert (place is not None) is moves
+
+
+@pytest.mark.parametrize("goal", [(2250.0, 2750.0, 90.0), (1750.0, 1500.0, 0.0), (3250.0, 2000.0, 270.0),
+                                  (2500.0, 2500.0, 90.0)])
+def test_a_goal_between_the_training_pictures_is_triangulated_from_them(grid_model, goal):
+    """Training pictures on a 500 mm grid, the goal picture taken between its lines (or on
+    one): where its keypoints say it stands from each verified training picture, with the
+    keypoints' depth solved from their known poses, puts it within 100 mm (the verified
+    place, where the training pictures were taken, 250 mm off for the first)."""
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), home_goal=True)
+    navigator.set_goal_picture(_picture(goal, seed=9))
+    assert math.hypot(navigator.goal_pose[0] - goal[0], navigator.goal_pose[1] - goal[1]) < 100.0
+    assert np.allclose(navigator.goal_pose, navigator.goal_keypoints.homed_place())
+    if goal == (2250.0, 2750.0, 90.0):
+        plain = PoseNavigator(grid_model, rng=np.random.default_rng(0))
+        plain.set_goal_picture(_picture(goal, seed=9))
+        assert math.hypot(plain.goal_pose[0] - goal[0], plain.goal_pose[1] - goal[1]) > 200.0
+
+
+def test_no_verification_no_triangulated_goal(grid_model):
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), home_goal=True)
+    assert navigator.goal_keypoints.homed_place() is None  # no goal picture verified yet

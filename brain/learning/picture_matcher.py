@@ -252,9 +252,12 @@ class PictureMatcher:
         return np.vstack([poses, place[None]]), np.append(weights, weights.sum() * share / (1.0 - share))
 
     @property
-    def verified_inliers(self) -> int:
-        """The most keypoints the last verified picture shared with a training picture (0: none)."""
-        return 0 if self._verified_by is None else int(self._verified_by.inliers[0])
+    def verification(self) -> Verification | None:
+        """How the last verified picture was placed (None: not verified)."""
+        return self._verified_by
+
+    def training_keypoints(self, index: int) -> Keypoints | None:
+        return None if self._keypoints is None else self._keypoints(index)
 
     @property
     def placed_by_keypoints(self) -> np.ndarray | None:

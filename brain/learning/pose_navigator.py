@@ -81,8 +81,8 @@ class PoseNavigator:
     heading, when that lies within this much of where the action's own turn would end (``squared_turn``);
     ``stop_cost``: how many actions more the plan counts for a drive past where a training move the same way
     was stopped (``pose_planner.past_stops``; 0: not at all); ``block_around``: a bump blocks the drive from every
-    lattice pose whose path the same way passes where it was stopped (``LatticePlanner.block``); the rest as in
-    ``Navigator``.
+    lattice pose whose path the same way passes where it was stopped (``LatticePlanner.block``); ``home_goal``:
+    a goal picture's place moved by its keypoints (``GoalKeypoints.homed_place``); the rest as in ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -103,7 +103,7 @@ class PoseNavigator:
                  home_depth_mm: float = 3000.0, home_scale: float = 0.1, home_turn_deg: float = 5.0,
                  along_sigma_mm: float = 0.0, home_camera_turn: bool = False, goal_cells: int = 0,
                  square_turns: float = 30.0, stop_cost: float = 0.0,
-                 block_around: bool = False) -> None:
+                 block_around: bool = False, home_goal: bool = False) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -121,7 +121,7 @@ class PoseNavigator:
         self._hypotheses, self._hypothesis, self._misses = [], 0, 0  # goal places, the one aimed at, its misses
         self.qmdp, self.learn, self.learn_confidence = bool(qmdp), learn, float(learn_confidence)
         self.goal_compass, self.close_compass = float(goal_compass), float(close_compass)
-        self.close_arrive_mm = float(close_arrive_mm)
+        self.close_arrive_mm, self.home_goal = float(close_arrive_mm), bool(home_goal)
         self.home_zoom, self.home_moves, self.strict_goal = float(home_zoom), int(home_moves), float(strict_goal)
         self._homed, self._homing, self._strict = 0, False, False  # homing moves made, one due; a strict goal
         self._refuted = False  # the keypoints refuted a stop
@@ -170,9 +170,11 @@ class PoseNavigator:
                                                                    self.goal_hypotheses, picture)
         self._strict = best_compass is not None and best_compass > self.strict_goal
         self.goal_keypoints.set_goal(picture)
-        self.goal_cells.reference = self.pictures.verified_inliers if picture is not None else 0
-        # A goal place's heading comes from pictures taken near it, often tens of
-        # degrees off; the goal picture itself judges the heading at arrival.
+        verified = self.pictures.verification if picture is not None else None
+        self.goal_cells.reference = 0 if verified is None else int(verified.inliers[0])  # the most shared
+        homed = self.goal_keypoints.homed_place() if self.home_goal and verified is not None else None
+        self._hypotheses[0] = self._hypotheses[0] if homed is None else homed
+        # A goal place's heading, from pictures taken near it, may be tens of degrees off: the goal picture judges it.
         self.arrive = self.arrive_picture
         self._hypothesis = 0
         self._misses = 0
