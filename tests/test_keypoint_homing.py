@@ -163,7 +163,7 @@ def test_a_goal_between_the_training_pictures_is_triangulated_from_them(grid_mod
     assert math.hypot(navigator.goal_pose[0] - goal[0], navigator.goal_pose[1] - goal[1]) < 100.0
     assert np.allclose(navigator.goal_pose, navigator.goal_keypoints.homed_place())
     if goal == (2250.0, 2750.0, 90.0):
-        plain = PoseNavigator(grid_model, rng=np.random.default_rng(0))
+        plain = PoseNavigator(grid_model, rng=np.random.default_rng(0), home_goal=False)
         plain.set_goal_picture(_picture(goal, seed=9))
         assert math.hypot(plain.goal_pose[0] - goal[0], plain.goal_pose[1] - goal[1]) > 200.0
 

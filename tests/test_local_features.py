@@ -91,7 +91,7 @@ def test_where_the_summed_places_agree_the_keypoints_change_nothing(grid_model):
     goal, picture = _goal("scenario1-goal")
     places = []
     for verify in (False, True):
-        navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), verify_goal=verify)
+        navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), verify_goal=verify, home_goal=False)
         navigator.set_goal_picture(picture)
         places.append(navigator._hypotheses)
     assert _error_mm(places[0][0], goal) <= 100.0

@@ -54,7 +54,7 @@ def test_a_robot_a_step_short_of_the_goal_picture_moves_on_and_then_stops(grid_m
     zoom it stops a step short."""
     goal = (1500.0, 2500.0, 180.0)
     short = _along(goal, -500.0)
-    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), home_zoom=home_zoom)
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), home_zoom=home_zoom, picture_arrive_mm=350.0)
     navigator.set_goal_picture(Renderer(WORLD, 320, 240, seed=9).render(goal))
     navigator._aim((*_along(goal, -250.0)[:2], math.pi))
     here = Renderer(WORLD, 320, 240, seed=11)

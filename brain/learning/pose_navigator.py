@@ -82,7 +82,7 @@ class PoseNavigator:
     ``stop_cost``: how many actions more the plan counts for a drive past where a training move the same way
     was stopped (``pose_planner.past_stops``; 0: not at all); ``block_around``: a bump blocks the drive from every
     lattice pose whose path the same way passes where it was stopped (``LatticePlanner.block``); ``home_goal``:
-    a goal picture's place moved by its keypoints (``GoalKeypoints.homed_place``); the rest as in ``Navigator``.
+    the goal place triangulated from its picture's keypoints (``GoalKeypoints.homed_place``); else ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -90,7 +90,7 @@ class PoseNavigator:
                  place_sigma_mm: float = 250.0, place_sigma_deg: float = 15.0,
                  motion_fraction: float = 0.06, motion_floor_mm: float = 20.0, motion_floor_deg: float = 2.0,
                  resetting: float = 0.03, arrive_mm: float = 350.0, arrive_deg: float = 40.0,
-                 picture_arrive_mm: float = 350.0, picture_arrive_deg: float = 40.0,
+                 picture_arrive_mm: float = 275.0, picture_arrive_deg: float = 40.0,
                  arrive_confidence: float = 0.6, goal_match: float | None = 2.5, goal_hypotheses: int = 4,
                  goal_sharpness: float = 4.0, qmdp: bool = False, goal_value: float = 100.0, discount: float = 0.95,
                  learn: bool = True, learn_confidence: float = 0.5, use_compass: bool = True,
@@ -103,7 +103,7 @@ class PoseNavigator:
                  home_depth_mm: float = 3000.0, home_scale: float = 0.1, home_turn_deg: float = 5.0,
                  along_sigma_mm: float = 0.0, home_camera_turn: bool = False, goal_cells: int = 0,
                  square_turns: float = 30.0, stop_cost: float = 0.0,
-                 block_around: bool = False, home_goal: bool = False) -> None:
+                 block_around: bool = False, home_goal: bool = True) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
