@@ -54,27 +54,24 @@ def default_sizes(n: int, count: int = 6) -> list[int]:
     return sorted({max(1, int(round(n * (k + 1) / count))) for k in range(count)})
 
 
-def growth(data, truth: np.ndarray, sizes: list[int], settings) -> list[dict]:
-    """One row per prefix size: the map's error and its candidate matches' false share."""
+def prefix_row(data, truth: np.ndarray, n: int, settings) -> dict:
+    """The map of the first ``n`` pictures: its error and its candidate matches' false share."""
     from brain.learning.map_quality import trajectory_error
     from brain.learning.pose_map import build_pose_map, candidate_matches
 
-    rows = []
-    for n in sizes:
-        part = prefix(data, n)
-        mi, mj, _ = candidate_matches(part, settings)
-        result = build_pose_map(part, settings)
-        placed = result.placed
-        error = trajectory_error(result.poses[placed], truth[:n][placed])
-        wrong = false_matches(mi, mj, truth)
-        kept = result.loop_closures
-        kept_wrong = false_matches(kept[:, 0], kept[:, 1], truth) if len(kept) else np.zeros(0, bool)
-        rows.append({"pictures": n, "placed": int(placed.sum()), "ate_mm": round(error.rmse_mm, 1),
-                     "median_mm": round(error.median_mm, 1), "heading_deg": round(error.heading_rmse_deg, 2),
-                     "within_step": round(error.within_step, 4), "candidate_matches": int(len(mi)),
-                     "false_candidates": int(wrong.sum()), "loop_closures": int(len(kept)),
-                     "false_loop_closures": int(kept_wrong.sum())})
-    return rows
+    part = prefix(data, n)
+    mi, mj, _ = candidate_matches(part, settings)
+    result = build_pose_map(part, settings)
+    placed = result.placed
+    error = trajectory_error(result.poses[placed], truth[:n][placed])
+    wrong = false_matches(mi, mj, truth)
+    kept = result.loop_closures
+    kept_wrong = false_matches(kept[:, 0], kept[:, 1], truth) if len(kept) else np.zeros(0, bool)
+    return {"pictures": n, "placed": int(placed.sum()), "ate_mm": round(error.rmse_mm, 1),
+            "median_mm": round(error.median_mm, 1), "heading_deg": round(error.heading_rmse_deg, 2),
+            "within_step": round(error.within_step, 4), "candidate_matches": int(len(mi)),
+            "false_candidates": int(wrong.sum()), "loop_closures": int(len(kept)),
+            "false_loop_closures": int(kept_wrong.sum())}
 
 
 def first_broken(rows: list[dict], least_within: float = 0.5) -> int | None:
@@ -132,7 +129,7 @@ def main(argv: list[str] | None = None) -> None:
     print("|---|---|---|---|---|---|---|")
     rows = []
     for size in sizes:
-        row = growth(data, truth, [size], MapSettings())[0]
+        row = prefix_row(data, truth, size, MapSettings())
         rows.append(row)
         print(f"| {row['pictures']} | {row['ate_mm']:.0f} | {row['median_mm']:.0f} | {row['heading_deg']:.1f} "
               f"| {100 * row['within_step']:.1f}% | {row['candidate_matches']} ({row['false_candidates']}) "

@@ -16,8 +16,8 @@ def test_each_prefix_is_mapped_and_its_matches_judged_against_the_truth():
     moved = truth.copy()
     moved[500:, 0] += 3000.0
     with loaded_script("map_growth") as script:
-        rows = script.growth(data, truth, [300, 800], MapSettings())
-        wrong = script.growth(data, moved, [300, 800], MapSettings())
+        rows = [script.prefix_row(data, truth, n, MapSettings()) for n in (300, 800)]
+        wrong = [script.prefix_row(data, moved, n, MapSettings()) for n in (300, 800)]
     assert [r["pictures"] for r in rows] == [300, 800]
     assert all(r["placed"] == r["pictures"] for r in rows)
     assert rows[0]["candidate_matches"] < rows[1]["candidate_matches"]

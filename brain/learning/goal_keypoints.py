@@ -100,17 +100,16 @@ class GoalKeypoints:
         the goal's step from it per mm of depth (map frame) and its shared keypoints."""
         features = self.pictures.local_features
         width, height = verification.width, verification.height
-        focal_px = width / 2.0 / math.tan(math.radians(self.hfov_deg) / 2.0)
+        focal_px = self._focal_px(width)
         origins, directions, weights = [], [], []
         poses = self.pictures.model.poses[verification.candidates]
         near = poses_near(poses, verification.place, near_mm, math.radians(45.0))
-        for index, inliers in zip(verification.candidates[near], verification.inliers[near]):
+        for index, inliers, pose in zip(verification.candidates[near], verification.inliers[near], poses[near]):
             training = self.pictures.training_keypoints(int(index))
             change = None if training is None else features.view_change(training, verification.keypoints,
                                                                          width, height, focal_px)
             if change is None or change.scale <= 0 or change.inliers < self.homing.least_inliers:
                 continue
-            pose = self.pictures.model.poses[int(index)]
             # Where the homography cannot tell the turn, the compass's (the verified place's heading) serves.
             turn = change.turn_rad if change.turn_rad is not None else float(wrap(verification.place[2] - pose[2]))
             ahead = math.log(change.scale)
@@ -120,6 +119,10 @@ class GoalKeypoints:
             directions.append((c * ahead - s * left, s * ahead + c * left))
             weights.append(float(inliers))
         return origins, directions, weights
+
+    def _focal_px(self, width_px: int) -> float:
+        """The camera's focal length [px] for pictures ``width_px`` wide."""
+        return width_px / 2.0 / math.tan(math.radians(self.hfov_deg) / 2.0)
 
     @property
     def may_home(self) -> bool:
@@ -161,7 +164,7 @@ class GoalKeypoints:
         if not self.may_home or image.shape[:2] != (height, width):
             return None
         features = self.pictures.local_features
-        focal_px = width / 2.0 / math.tan(math.radians(self.hfov_deg) / 2.0)
+        focal_px = self._focal_px(width)
         change = features.view_change(features.describe(image), self._goal, width, height,
                                       focal_px if self.camera_turn else None)
         turn = float(wrap(goal_pose[2] - here[2])) if change is None or change.turn_rad is None else change.turn_rad
