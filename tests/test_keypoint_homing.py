@@ -171,3 +171,34 @@ def test_a_goal_between_the_training_pictures_is_triangulated_from_them(grid_mod
 def test_no_verification_no_triangulated_goal(grid_model):
     navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), home_goal=True)
     assert navigator.goal_keypoints.homed_place() is None  # no goal picture verified yet
+
+
+@pytest.mark.parametrize("today", [(2750.0, 1750.0, 0.0), (1750.0, 1500.0, 0.0)])
+@pytest.mark.parametrize("triangulate", [True, False])
+def test_a_picture_between_the_training_pictures_is_placed_by_triangulation(grid_model, today, triangulate):
+    """Today's picture taken between the grid's lines: its verified place is where the
+    training pictures were taken, 150-250 mm off; triangulated (``PictureMatcher.triangulate``),
+    within 100 mm. Localization and the stop checks then use that place."""
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), triangulate=triangulate)
+    picture = _picture(today, seed=13)
+    navigator.pictures.find(navigator.describe(picture), picture=picture)
+    place = navigator.pictures.last_verified_place(picture)
+    error_mm = math.hypot(place[0] - today[0], place[1] - today[1])
+    assert (error_mm < 100.0) if triangulate else (error_mm > 140.0)
+    assert navigator.pictures.placed_by_keypoints is place
+
+
+@pytest.mark.parametrize("keypoint_stop", [True, False])
+@pytest.mark.parametrize("behind_mm, stops", [(250.0, True), (450.0, False)])
+def test_a_stop_beside_the_disc_is_judged_by_the_pictures_keypoints(grid_model, keypoint_stop, behind_mm, stops):
+    """The robot stands behind the goal, facing its way, where its 500 mm steps cannot bring
+    it into the arrival disc (150 mm here): with ``keypoint_stop``, its picture's keypoints
+    placing it within ``keypoint_arrive_mm`` (300) of the goal place stop it there; 450 mm
+    behind they do not."""
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), resetting=0.0, home_zoom=0.0,
+                              picture_arrive_mm=150.0, keypoint_arrive_mm=300.0, keypoint_stop=keypoint_stop)
+    navigator.set_goal_picture(_picture(GOAL, seed=9))
+    today = (navigator.goal_pose[0], navigator.goal_pose[1] - behind_mm, navigator.goal_pose[2])
+    navigator.observe_true_pose(today)
+    navigator.observe(_picture((today[0], today[1], math.degrees(today[2])), seed=13))
+    assert navigator.at_goal is (stops and keypoint_stop)

@@ -4,7 +4,7 @@ best matches put the goal."""
 
 import numpy as np
 
-from brain.learning.picture_matcher import PlaceIndex
+from brain.learning.place_index import PlaceIndex
 
 
 def test_the_place_index_gathers_the_pictures_in_and_around_the_cells_of_a_pose_cloud():

@@ -18,6 +18,7 @@ import numpy as np
 from brain.learning.picture_matcher import PictureMatcher
 from brain.learning.pose_belief import near as poses_near
 from brain.learning.pose_graph import compose, wrap
+from brain.learning.triangulation import focal_px
 from brain.learning.visual_homing import KeypointHoming
 
 
@@ -56,73 +57,17 @@ class GoalKeypoints:
             self._goal = self.pictures.local_features.describe(picture)
             self._goal_size = (picture.shape[1], picture.shape[0])
 
-    def homed_place(self, depth_sigma_mm: float = 2000.0, spread_mm: float = 150.0,
-                    near_mm: float = 750.0) -> np.ndarray | None:
+    def homed_place(self) -> np.ndarray | None:
         """Where the goal picture was taken, triangulated from the training pictures its
-        verification found (``PictureMatcher.verified_place``) within ``near_mm`` and 45 deg
-        of the verified place (a wall's repeated pattern shares keypoints with pictures metres
-        along it). From each one's camera, the keypoints it shares with the goal picture grow
-        by the goal's step ahead over their depth, and slide, beyond the turn between the
-        cameras (their homography's, else the compass's), by its step aside over that depth
-        (``KeypointHoming``); the pictures' known poses then fix both the goal's position and
-        that depth, one linear least-squares problem (the depth held near the homing's
-        ``depth_mm`` within ``depth_sigma_mm`` where the pictures stand too close together to
-        tell it), each picture weighed by its shared keypoints, robust over ``spread_mm``.
-        None without a verification or when no picture tells. Why: the verified place is
-        where those pictures were taken, and a goal between the training lattice's lines
-        lies a few hundred mm from every one of them (scenario 1 of the default arena:
-        280-350 mm east of it)."""
+        verification found (``PictureMatcher.verified_place``, ``Triangulator``); None without
+        a verification or when no picture tells. Why: the verified place is where those
+        pictures were taken, and a goal between the training lattice's lines lies a few
+        hundred mm from every one of them (scenario 1 of the default arena: 280-350 mm east
+        of it)."""
         verification = self.pictures.verification
-        if verification is None:
+        if verification is None or self.pictures.triangulator is None:
             return None
-        origins, directions, weights = self._view_changes(verification, near_mm)
-        if not weights:
-            return None
-        origins, directions, weights = np.asarray(origins), np.asarray(directions), np.asarray(weights)
-        k = len(weights)
-        # Unknowns (x, y, depth): x - depth * direction_x = origin_x, and the same in y.
-        design = np.zeros((2 * k + 1, 3))
-        design[:k, 0] = design[k:2 * k, 1] = 1.0
-        design[:2 * k, 2] = -directions.T.ravel()
-        target = np.concatenate([origins[:, 0], origins[:, 1], [0.0]])
-        prior = math.sqrt(weights.sum()) * spread_mm / depth_sigma_mm
-        design[-1, 2], target[-1] = prior, prior * self.homing.depth_mm
-        robust = np.ones(k)
-        for _ in range(8):
-            root = np.sqrt(np.concatenate([weights * robust, weights * robust, [1.0]]))
-            solution = np.linalg.lstsq(design * root[:, None], target * root, rcond=None)[0]
-            miss = np.hypot(*(design[:2 * k] @ solution - target[:2 * k]).reshape(2, k))
-            robust = 1.0 / (1.0 + (miss / spread_mm) ** 2)
-        return np.array([solution[0], solution[1], verification.place[2]])
-
-    def _view_changes(self, verification, near_mm: float) -> tuple[list, list, list]:
-        """Per verified training picture that tells: its position (mm), the direction of
-        the goal's step from it per mm of depth (map frame) and its shared keypoints."""
-        features = self.pictures.local_features
-        width, height = verification.width, verification.height
-        focal_px = self._focal_px(width)
-        origins, directions, weights = [], [], []
-        poses = self.pictures.model.poses[verification.candidates]
-        near = poses_near(poses, verification.place, near_mm, math.radians(45.0))
-        for index, inliers, pose in zip(verification.candidates[near], verification.inliers[near], poses[near]):
-            training = self.pictures.training_keypoints(int(index))
-            change = None if training is None else features.view_change(training, verification.keypoints,
-                                                                         width, height, focal_px)
-            if change is None or change.scale <= 0 or change.inliers < self.homing.least_inliers:
-                continue
-            # Where the homography cannot tell the turn, the compass's (the verified place's heading) serves.
-            turn = change.turn_rad if change.turn_rad is not None else float(wrap(verification.place[2] - pose[2]))
-            ahead = math.log(change.scale)
-            left = float(wrap(math.atan2(change.shift_px, focal_px) - turn))
-            c, s = math.cos(pose[2]), math.sin(pose[2])
-            origins.append(pose[:2])
-            directions.append((c * ahead - s * left, s * ahead + c * left))
-            weights.append(float(inliers))
-        return origins, directions, weights
-
-    def _focal_px(self, width_px: int) -> float:
-        """The camera's focal length [px] for pictures ``width_px`` wide."""
-        return width_px / 2.0 / math.tan(math.radians(self.hfov_deg) / 2.0)
+        return self.pictures.triangulator.place(verification)
 
     @property
     def may_home(self) -> bool:
@@ -137,12 +82,15 @@ class GoalKeypoints:
         features = self.pictures.local_features
         return features.inliers(features.describe(image), self._goal)
 
-    def places_at_goal(self, goal_pose: np.ndarray, radius_rad: float) -> bool:
-        """The last picture's keypoints, if ``find`` placed it by them, put it within
-        ``arrive_mm`` and ``radius_rad`` of the goal place: another day's people and light
-        may change the picture too much for the goal picture's compass, but not the
-        keypoints of what stays."""
+    def places_at_goal(self, goal_pose: np.ndarray, radius_rad: float, verify: bool = False) -> bool:
+        """The last picture's keypoints, if ``find`` placed it by them (or, with ``verify``,
+        once asked here), put it within ``arrive_mm`` and ``radius_rad`` of the goal place:
+        another day's people and light may change the picture too much for the goal
+        picture's compass, but not the keypoints of what stays."""
+        last = self.pictures.last_picture
         place = self.pictures.placed_by_keypoints
+        if verify and self.arrive_mm and last is not None:
+            place = self.pictures.last_verified_place(last)
         return (bool(self.arrive_mm) and place is not None
                 and bool(poses_near(place[None], goal_pose, self.arrive_mm, radius_rad).any()))
 
@@ -164,11 +112,11 @@ class GoalKeypoints:
         if not self.may_home or image.shape[:2] != (height, width):
             return None
         features = self.pictures.local_features
-        focal_px = self._focal_px(width)
+        focal = focal_px(width, self.hfov_deg)
         change = features.view_change(features.describe(image), self._goal, width, height,
-                                      focal_px if self.camera_turn else None)
+                                      focal if self.camera_turn else None)
         turn = float(wrap(goal_pose[2] - here[2])) if change is None or change.turn_rad is None else change.turn_rad
-        offset = self.homing.offset(change, turn, focal_px)
+        offset = self.homing.offset(change, turn, focal)
         if offset is None:
             return None
         self._homed += 1

@@ -18,11 +18,13 @@ import numpy as np
 from brain.learning.along_view import along_view
 from brain.learning.errors import LearningError
 from brain.learning.local_features import Keypoints, LocalFeatures, PictureKeypoints
+from brain.learning.place_index import PlaceIndex
 from brain.learning.place_recognition import CompassTable, compass, nearest, phog_part, thumbnail_part
 from brain.learning.pose_belief import best_matches_place, weighted_modes
 from brain.learning.pose_belief import near as poses_near  # ``find`` has a parameter named near
 from brain.learning.pose_graph import wrap
 from brain.learning.pose_model import PoseModel
+from brain.learning.triangulation import Triangulator
 from brain.learning.visual_homing import Zoom, zoom_to_goal
 
 
@@ -74,14 +76,16 @@ class PictureMatcher:
     ``keypoint_compass`` above 0, the pictures ``find`` searches whose best compass
     distance exceeds it (``_with_verified_place``: the verified place joins the
     matches with ``keypoint_share`` of their weight, spread by ``place_sigma``
-    (mm, rad)).
+    (mm, rad)); with ``triangulate``, that place (``last_verified_place``) is
+    triangulated from the training pictures' view changes (``Triangulator``), not
+    where they were taken.
     """
 
     def __init__(self, model: PoseModel, matches: int = 24, use_compass: bool = True,
                  compass_sigma: float = 0.05, goal_sharpness: float = 4.0, search_by_compass: bool = False,
                  localize_sigma: float = 0.05, row_weight: float = 0.0, localize_rows: bool = False,
                  verify_goal: bool = True, keypoint_compass: float = 0.0, keypoint_share: float = 0.5,
-                 place_sigma: tuple[float, float] = (250.0, 0.26)) -> None:
+                 place_sigma: tuple[float, float] = (250.0, 0.26), triangulate: bool = False) -> None:
         self.model = model
         self.matches = int(matches)
         self.use_compass = bool(use_compass) and model.appearance.strip_length > 0
@@ -99,12 +103,16 @@ class PictureMatcher:
         self._goal_weighted: np.ndarray | None = None
         self.last_weighted: np.ndarray | None = None
         self.last_raw: np.ndarray | None = None
+        self.last_picture: np.ndarray | None = None  # the last searched picture itself, if given
         self.goal_weighted: np.ndarray | None = None
         self.goal_raw: np.ndarray | None = None
         self._compass_to_goal: float | None = None  # of the last searched picture, once asked
         self._zoom_to_goal: Zoom | None = None  # likewise
         self.local_features = LocalFeatures() if verify_goal else None
         self._keypoints = PictureKeypoints(model.pictures, self.local_features) if verify_goal else None
+        self.triangulator = (Triangulator(self.local_features, self._keypoints, model.poses, model.appearance.hfov_deg)
+                             if verify_goal else None)
+        self.triangulate = bool(triangulate) and verify_goal
         self.least_inliers = 20  # keypoint matches one homography explains, for a verified goal place
         self.keypoint_compass = float(keypoint_compass) if verify_goal else 0.0
         self.keypoint_share = float(keypoint_share)
@@ -141,7 +149,7 @@ class PictureMatcher:
             return self.turned(appearance, found[0]), weights, float(d[0])
         weighted = weighted_appearances(appearance[None], self.model)
         self.last_weighted = weighted[0]
-        self.last_raw = appearance
+        self.last_raw, self.last_picture = appearance, picture
         self._compass_to_goal = self._zoom_to_goal = None
         self.last_compass = self._last_verified = None
         self._verified_last = False
@@ -256,9 +264,6 @@ class PictureMatcher:
         """How the last verified picture was placed (None: not verified)."""
         return self._verified_by
 
-    def training_keypoints(self, index: int) -> Keypoints | None:
-        return None if self._keypoints is None else self._keypoints(index)
-
     @property
     def placed_by_keypoints(self) -> np.ndarray | None:
         """The last searched picture's verified place if computed (``find``, ``last_verified_place``)."""
@@ -267,7 +272,11 @@ class PictureMatcher:
     def last_verified_place(self, picture: np.ndarray) -> np.ndarray | None:
         """``verified_place`` of the last searched picture (``picture`` itself), computed once."""
         if not self._verified_last:
-            self._last_verified = self.verified_place(self.last_raw, picture, self.place_sigma)
+            place = self.verified_place(self.last_raw, picture, self.place_sigma)
+            if place is not None and self.triangulate:
+                exact = self.triangulator.place(self._verified_by)
+                place = place if exact is None else exact
+            self._last_verified = place
             self._verified_last = True
         return self._last_verified
 
@@ -347,46 +356,6 @@ class PictureMatcher:
             count = len(self.model.poses) if among is None else len(among)
             return np.zeros(count), np.zeros(count)
         return self._strips.compare(appearance, among, rows=rows)
-
-
-class PlaceIndex:
-    """The training pictures by square cell of the map and by heading (eight
-    sectors of 45 deg), to gather those taken near a cloud of poses, looking
-    about the same way, without measuring every distance. A picture turned
-    more than the compass's widest shift (15 deg) from the robot's camera
-    cannot match it, so only the sectors of the cloud's headings and the two
-    beside each are gathered (at least 45 deg either way): about a third of
-    the pictures around."""
-
-    sectors = 8
-    _span = 1 << 24  # cells per axis a key can tell apart (8,000 km at 500 mm)
-
-    def __init__(self, poses: np.ndarray, cell_mm: float = 500.0) -> None:
-        self.cell_mm = float(cell_mm)
-        keys = self._keys(np.asarray(poses))
-        order = np.argsort(keys, kind="stable")
-        cells, starts = np.unique(keys[order], return_index=True)
-        self._cells = dict(zip(cells.tolist(), np.split(order, starts[1:])))
-
-    def _keys(self, poses: np.ndarray, offsets: np.ndarray | None = None) -> np.ndarray:
-        """One integer per (cell x, cell y, sector), each pose's or, with
-        ``offsets`` (M, 3), those of the cells and sectors that far from each."""
-        cells = np.floor(poses[:, :2] / self.cell_mm).astype(np.int64) + self._span // 2
-        sector = np.floor(np.mod(poses[:, 2], 2 * np.pi) / (2 * np.pi / self.sectors)).astype(np.int64)
-        key = np.column_stack([cells, sector])
-        if offsets is not None:
-            key = (np.unique(key, axis=0)[:, None, :] + offsets[None]).reshape(-1, 3)
-        return (key[:, 0] * self._span + key[:, 1]) * self.sectors + np.mod(key[:, 2], self.sectors)
-
-    def near(self, poses: np.ndarray) -> np.ndarray:
-        """Indices of the pictures in the cells of ``poses`` (N, 3) and the eight
-        around each, in their heading sectors and the sectors beside, in order."""
-        around = np.unique(self._keys(np.asarray(poses), _NEIGHBOURS)).tolist()
-        chunks = [self._cells[k] for k in around if k in self._cells]
-        return np.sort(np.concatenate(chunks)) if chunks else np.zeros(0, dtype=np.int64)
-
-
-_NEIGHBOURS = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)], dtype=np.int64)
 
 
 def weighted_appearances(appearances: np.ndarray, model: PoseModel, phog_sharpness: float = 1.0) -> np.ndarray:

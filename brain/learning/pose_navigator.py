@@ -71,18 +71,19 @@ class PoseNavigator:
     ``search_by_compass``, ``localize_sigma``, ``localize_rows`` and ``compass_rows`` (its ``row_weight``): see
     ``PictureMatcher``; ``home_zoom``, ``home_moves`` (``_goal_ahead``), ``strict_goal``
     (``_picture_matches_goal``); ``verify_goal``: place a goal picture by its keypoints too
-    (``PictureMatcher.verified_place``), and localize so (``keypoint_compass``, ``keypoint_share``:
-    ``PictureMatcher.find``), and check a stop so (``GoalKeypoints``: ``verify_stop_mm``, ``keypoint_arrive_mm``;
-    ``keypoint_home`` with ``home_depth_mm``, ``home_scale``, ``home_turn_deg`` and ``home_camera_turn``:
-    ``KeypointHoming``, ``GoalKeypoints``), and a stop may look from across the goal place first (``goal_cells``:
-    ``GoalCells``' patience in actions, 0: not); ``qmdp``: choose on the whole belief; ``learn``: bumps block the
-    plan (when the belief holds ``learn_confidence`` near its pose; for ``reopen_after`` actions:
-    ``LatticePlanner``); ``square_turns`` [deg]: a turn ends on the nearest of the lattice's axes by the believed
-    heading, when that lies within this much of where the action's own turn would end (``squared_turn``);
-    ``stop_cost``: how many actions more the plan counts for a drive past where a training move the same way
-    was stopped (``pose_planner.past_stops``; 0: not at all); ``block_around``: a bump blocks the drive from every
-    lattice pose whose path the same way passes where it was stopped (``LatticePlanner.block``); ``home_goal``:
-    the goal place triangulated from its picture's keypoints (``GoalKeypoints.homed_place``); else ``Navigator``.
+    (``PictureMatcher.verified_place``), and localize so (``keypoint_compass``, ``keypoint_share``; ``triangulate``:
+    today's pictures placed by ``Triangulator``: ``PictureMatcher.find``), and check a stop so (``GoalKeypoints``:
+    ``verify_stop_mm``, ``keypoint_arrive_mm``; ``keypoint_home`` with ``home_depth_mm``, ``home_scale``,
+    ``home_turn_deg`` and ``home_camera_turn``: ``KeypointHoming``, ``GoalKeypoints``), and a stop may look from
+    across the goal place first (``goal_cells``: ``GoalCells``' patience in actions, 0: not); ``qmdp``: choose on
+    the whole belief; ``learn``: bumps block the plan (when the belief holds ``learn_confidence`` near its pose; for
+    ``reopen_after`` actions: ``LatticePlanner``); ``square_turns`` [deg]: a turn ends on the nearest of the
+    lattice's axes by the believed heading, when that lies within this much of where the action's own turn would end
+    (``squared_turn``); ``stop_cost``: how many actions more the plan counts for a drive past where a training move
+    the same way was stopped (``pose_planner.past_stops``; 0: not at all); ``block_around``: a bump blocks the drive
+    from every lattice pose whose path the same way passes where it was stopped (``LatticePlanner.block``);
+    ``home_goal``: the goal place triangulated from its picture's keypoints (``GoalKeypoints.homed_place``); else
+    ``Navigator``.
     """
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
@@ -98,12 +99,12 @@ class PoseNavigator:
                  close_arrive_mm: float = 500.0, search_by_compass: bool = True, localize_sigma: float = 0.1,
                  compass_rows: float = 0.5, localize_rows: bool = False, home_zoom: float = 1.1,
                  home_moves: int = 2, strict_goal: float = 0.4, verify_goal: bool = True,
-                 verify_stop_mm: float = 750.0, keypoint_compass: float = 0.0, keypoint_share: float = 0.5,
-                 reopen_after: int = 0, keypoint_arrive_mm: float = 0.0, keypoint_home: int = 0,
+                 verify_stop_mm: float = 750.0, keypoint_compass: float = 0.35, keypoint_share: float = 0.5,
+                 reopen_after: int = 0, keypoint_arrive_mm: float = 300.0, keypoint_home: int = 0,
                  home_depth_mm: float = 3000.0, home_scale: float = 0.1, home_turn_deg: float = 5.0,
                  along_sigma_mm: float = 0.0, home_camera_turn: bool = False, goal_cells: int = 0,
-                 square_turns: float = 30.0, stop_cost: float = 0.0,
-                 block_around: bool = False, home_goal: bool = True) -> None:
+                 square_turns: float = 30.0, stop_cost: float = 0.0, block_around: bool = False,
+                 home_goal: bool = True, triangulate: bool = True, keypoint_stop: bool = True) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -117,17 +118,18 @@ class PoseNavigator:
         self.arrive_picture = np.array([picture_arrive_mm, math.radians(picture_arrive_deg)])
         self.arrive = self.arrive_pose
         self.arrive_confidence, self.goal_match = float(arrive_confidence), goal_match
-        self.goal_hypotheses = int(goal_hypotheses)
-        self._hypotheses, self._hypothesis, self._misses = [], 0, 0  # goal places, the one aimed at, its misses
+        self.goal_hypotheses, self._hypotheses, self._hypothesis, self._misses = int(goal_hypotheses), [], 0, 0
         self.qmdp, self.learn, self.learn_confidence = bool(qmdp), learn, float(learn_confidence)
         self.goal_compass, self.close_compass = float(goal_compass), float(close_compass)
         self.close_arrive_mm, self.home_goal = float(close_arrive_mm), bool(home_goal)
+        self.keypoint_stop = bool(keypoint_stop)
         self.home_zoom, self.home_moves, self.strict_goal = float(home_zoom), int(home_moves), float(strict_goal)
         self._homed, self._homing, self._strict = 0, False, False  # homing moves made, one due; a strict goal
         self._refuted = False  # the keypoints refuted a stop
         self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness,
                                        bool(search_by_compass), localize_sigma, compass_rows, localize_rows,
-                                       verify_goal, keypoint_compass, keypoint_share, self.place_sigma)
+                                       verify_goal, keypoint_compass, keypoint_share, self.place_sigma,
+                                       triangulate)
         homing = KeypointHoming(float(home_depth_mm), float(home_scale), math.radians(home_turn_deg))
         self.goal_keypoints = GoalKeypoints(self.pictures, model.appearance.hfov_deg, verify_stop_mm,
                                             keypoint_arrive_mm, keypoint_home, homing, bool(home_camera_turn),
@@ -147,8 +149,7 @@ class PoseNavigator:
         self._goals: np.ndarray | None = None
         self._estimate: PoseEstimate | None = None
         self._reported: int | None = None
-        self.square_turns = math.radians(float(square_turns))
-        self.block_around = bool(block_around)
+        self.square_turns, self.block_around = math.radians(float(square_turns)), bool(block_around)
         self.last_outcome: str | None = None
 
     # ------------------------------------------------------------------ goal
@@ -176,8 +177,7 @@ class PoseNavigator:
         self._hypotheses[0] = self._hypotheses[0] if homed is None else homed
         # A goal place's heading, from pictures taken near it, may be tens of degrees off: the goal picture judges it.
         self.arrive = self.arrive_picture
-        self._hypothesis = 0
-        self._misses = 0
+        self._hypothesis = self._misses = 0
         goals = self._aim(self._hypotheses[0])
         self.pictures.set_goal(appearance)
         return goals
@@ -272,15 +272,14 @@ class PoseNavigator:
 
     @property
     def at_goal(self) -> bool:
-        """The belief holds ``arrive_confidence`` of its mass within the arrival
-        tolerance of the goal pose and, when the goal came as a picture, the
-        current picture is within ``goal_match`` (in same-spot scales) of it: a
-        belief that jumped onto a look-alike of the goal does not stop the robot.
-        A view the compass finds within ``close_compass`` of the goal picture
-        widens the tolerance to ``close_arrive_mm``: the goal place, estimated from
-        other pictures, often lies a few hundred mm from where the goal picture was
-        taken (measured: 25 of 80 runs gave up within 500 mm of the goal).
-        Not while the goal picture says it was taken a step ahead (``_goal_ahead``)."""
+        """The belief holds ``arrive_confidence`` of its mass within the arrival tolerance of the
+        goal pose and, when the goal came as a picture, the current picture is within ``goal_match``
+        (in same-spot scales) of it: a belief that jumped onto a look-alike of the goal does not stop
+        the robot. A view the compass finds within ``close_compass`` of the goal picture widens the
+        tolerance to ``close_arrive_mm`` (measured: 25 of 80 runs gave up within 500 mm of the goal);
+        so does, with ``keypoint_stop``, a picture its keypoints place within ``keypoint_arrive_mm`` of
+        the goal place: the robot's steps may not bring it closer. Not while the goal picture says it
+        was taken a step ahead (``_goal_ahead``)."""
         return self._arrived() and not self._homing and not self._refuted
 
     def _arrived(self) -> bool:
@@ -291,9 +290,10 @@ class PoseNavigator:
         radius_mm = self.arrive[0]
         if self.pictures.use_compass and self.pictures.compass_to_goal() <= self.close_compass:
             radius_mm = max(radius_mm, self.close_arrive_mm)
-        if self.filter.mass_near(self.goal_pose, radius_mm, self.arrive[1]) < self.arrive_confidence:
-            return False
-        return self._picture_matches_goal()
+        if self.filter.mass_near(self.goal_pose, radius_mm, self.arrive[1]) >= self.arrive_confidence:
+            return self._picture_matches_goal()
+        return (self.keypoint_stop and self.filter.mass_near(self.goal_pose, self.close_arrive_mm, self.arrive[1])
+                >= self.arrive_confidence and self.goal_keypoints.places_at_goal(self.goal_pose, self.arrive[1], True))
 
     # ------------------------------------------------------------------ acting
     def next_action(self) -> PoseChoice:
