@@ -64,10 +64,8 @@ class GoalKeypoints:
         pictures were taken, and a goal between the training lattice's lines lies a few
         hundred mm from every one of them (scenario 1 of the default arena: 280-350 mm east
         of it)."""
-        verification = self.pictures.verification
-        if verification is None or self.pictures.triangulator is None:
-            return None
-        return self.pictures.triangulator.place(verification)
+        verification = self.pictures.verification  # None without keypoints, and so without a triangulator
+        return None if verification is None else self.pictures.triangulator.place(verification)
 
     @property
     def may_home(self) -> bool:

@@ -11,7 +11,7 @@ picture's position and that one unknown depth together: a linear least-squares
 problem in three unknowns, reweighed against the candidates that disagree.
 
 Measured on the default arena's seed-1 map at 120 fresh pictures at random free
-poses facing along the axes (10th-90th percentile in brackets): the same day the
+poses facing along the axes (90th percentile in brackets): the same day the
 verified place lay 217 mm from the truth in the median (p90 444), the triangulated
 one 111 mm (233); another day (``default-changed``) 398 mm (1218) against 181 (546).
 """
