@@ -2,12 +2,13 @@
 
 Each step: wait for the picture before the action (``behaviors.picture``: the
 robot stands still and the picture is newer than the last action's end plus the
-settle time, the recorder's rule), localize, stop if the goal's state is reached, otherwise ask the
-navigator (planner + epsilon-greedy) for the next action. The outcome of every
-action goes back to the navigator so the model keeps learning. Gives up after a
-number of actions or seconds, saying which. Once ``escape_after`` outcomes in a row
-ended blocked, the next action is the explorer's escape from a wedge instead of
-the navigator's choice (``behaviors.escape``), reported to the navigator as done.
+settle time, the recorder's rule), localize, stop if the goal's state is reached,
+otherwise ask the navigator (planner + epsilon-greedy) for the next action. The
+outcome of every action, and how far it drove by odometry, goes back to the
+navigator so the model keeps learning. Gives up after a number of actions or
+seconds, saying which. Once ``escape_after`` outcomes in a row ended blocked, the
+next action is the explorer's escape from a wedge instead of the navigator's
+choice (``behaviors.escape``), reported to the navigator as done.
 
 The thesis's random-search baseline is a navigator whose planner draws actions
 uniformly at random, with the same localization and goal test.
@@ -38,7 +39,7 @@ class ActionSource(Protocol):
 
     def next_action(self): ...
 
-    def report(self, action: str, outcome: str) -> None: ...
+    def report(self, action: str, outcome: str, distance_mm: float | None = None) -> None: ...
 
 
 class NavigateToGoal(Behaviour):
@@ -157,7 +158,7 @@ class NavigateToGoal(Behaviour):
         if self.request is not None and result.request.request_id == self.request.request_id:
             self.request = None
             self.actions_taken += 1
-            self.navigator.report(result.request.action, result.outcome)
+            self.navigator.report(result.request.action, result.outcome, result.distance_mm)
         elif result.request.is_safety and self.status is Status.RUNNING and self.actions_taken:
             # The enforced back-off moved the robot too: the belief must follow it.
-            self.navigator.report(result.request.action, result.outcome)
+            self.navigator.report(result.request.action, result.outcome, result.distance_mm)

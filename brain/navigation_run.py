@@ -142,9 +142,9 @@ class _PassThrough:
     def next_action(self):
         return self.navigator.next_action()
 
-    def report(self, action: str, outcome: str) -> None:
+    def report(self, action: str, outcome: str, distance_mm: float | None = None) -> None:
         self.steps.append(f"{action}:{outcome}")
-        self.navigator.report(action, outcome)
+        self.navigator.report(action, outcome, distance_mm)
 
 
 class LoggedNavigator(_PassThrough):

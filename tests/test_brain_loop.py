@@ -126,8 +126,8 @@ def test_obstacle_avoidance_overrides_navigation(tmp_path):
         def next_action(self):
             return "move"
 
-        def report(self, action, outcome):
-            self.reports.append((action, outcome))
+        def report(self, action, outcome, distance_mm=None):
+            self.reports.append((action, outcome, distance_mm))
 
     navigator = AlwaysForward()
     with clock.participant():
@@ -143,7 +143,8 @@ def test_obstacle_avoidance_overrides_navigation(tmp_path):
     first, backoff = brain.results[0], brain.results[1]
     assert first.request.action == "move" and first.outcome == "obstacle"
     assert backoff.request.action == "obstacle" and backoff.distance_mm == -300.0
-    assert navigator.reports[0] == ("move", "obstacle")
+    assert navigator.reports[0] == ("move", "obstacle", first.distance_mm)  # how far it got: where it was stopped
+    assert navigator.reports[1] == ("obstacle", "done", -300.0)
 
 
 def test_navigation_gives_up_after_max_actions():
@@ -159,7 +160,7 @@ def test_navigation_gives_up_after_max_actions():
         def next_action(self):
             return "left"
 
-        def report(self, action, outcome):
+        def report(self, action, outcome, distance_mm=None):
             pass
 
     with clock.participant():

@@ -96,7 +96,7 @@ class Ahead:
     def next_action(self):
         return "move"
 
-    def report(self, action, outcome):
+    def report(self, action, outcome, distance_mm=None):
         pass
 
 

@@ -56,7 +56,7 @@ def test_navigation_localizes_only_on_a_settled_picture():
         def next_action(self):
             return "move"
 
-        def report(self, action, outcome):
+        def report(self, action, outcome, distance_mm=None):
             pass
 
     navigate = NavigateToGoal(memory, clock, Recorder(), ActionSet.thesis(), max_actions=5, max_time_s=100.0,
@@ -111,7 +111,7 @@ def test_navigation_turns_as_far_as_the_navigator_squares_the_turn():
         def next_action(self):
             return type("Choice", (), {"name": "left", "rotation_deg": 81.5})()
 
-        def report(self, action, outcome):
+        def report(self, action, outcome, distance_mm=None):
             pass
 
     navigate = NavigateToGoal(memory, clock, Squaring(), ActionSet.thesis(), max_actions=5, max_time_s=100.0,
@@ -138,7 +138,7 @@ def test_navigation_escapes_a_wedge_as_training_does_and_reports_the_escape():
             self.asked += 1
             return "move"
 
-        def report(self, action, outcome):
+        def report(self, action, outcome, distance_mm=None):
             self.reported.append((action, str(outcome)))
 
     navigator = Straight()

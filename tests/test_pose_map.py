@@ -178,6 +178,25 @@ def test_a_bump_blocks_that_action_in_the_plan_at_once():
     assert navigator.planner_model.successor[state, move] == state
 
 
+@pytest.mark.parametrize("block_around", [True, False])
+def test_a_bump_blocks_the_drive_from_where_the_back_off_lands(block_around):
+    """Someone stepped in front at once (0 mm driven, by odometry) and the robot backed off 300 mm: from
+    there the same drive meets them too, so it is blocked as well (``block_around``); else it is tried."""
+    appearance = Appearance(seed=1)
+    model, _, _ = _model([wander(800, seed=9)], appearance)
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0, block_around=block_around)
+    navigator.set_goal_pose(model.poses[400])
+    planner, move = navigator.planner_model, ACTIONS.index("move")
+    for pose in model.poses:  # a picture's pose whose back-off lands where the plan may drive on
+        back = int(planner.states_of(compose(pose, np.array([-300.0, 0.0, 0.0]))[None])[0])
+        if back >= 0 and planner.successor[back, move] != back:
+            break
+    navigator.observe_true_pose(pose)
+    navigator.report("move", "obstacle", 0.0)
+    assert planner.successor[navigator.localization.state, move] == navigator.localization.state
+    assert bool(planner.successor[back, move] == back) is block_around
+
+
 @pytest.mark.parametrize("reopen_after", [0, 3])
 def test_a_blocked_way_opens_again_after_reopen_after_actions(reopen_after):
     """Someone walking by blocks a way for a moment: with ``reopen_after`` the plan

@@ -65,3 +65,28 @@ def test_the_model_stops_are_the_poses_after_blocked_forward_moves():
                       np.array([MOTIONS[a] for a in ACTIONS]), match_scales=(0.1, 0.1))
     assert model.stops().tolist() == [poses[1].tolist(), poses[4].tolist()]
 
+
+
+def _blocked_drives(planner, starts):
+    states = planner.states_of(np.array([[x, 50.0, EAST] for x in starts]))
+    move = ACTIONS.index("move")
+    return [bool(planner.successor[s, move] == s) for s in states]
+
+
+def test_a_bump_blocks_the_drives_past_where_the_odometry_says_it_stopped():
+    """Someone stepped in front of the robot at once (0 mm driven): the drives whose
+    path comes up to 400 mm past that spot are blocked, the ones ending short of it or
+    setting out beyond it are not. Guessed halfway along the move instead, the block
+    would lie 250 mm too far ahead: the drive into the person stays open."""
+    starts = [450.0, 650.0, 1050.0, 1550.0]
+    told = _corridor_planner(None)
+    told.block(int(told.states_of(np.array([[1050.0, 50.0, EAST]]))[0]), ACTIONS.index("move"), True,
+               (1050.0, 50.0, EAST), 0.0)
+    assert _blocked_drives(told, starts) == [False, True, True, False]
+    guessed = _corridor_planner(None)
+    guessed.block(int(guessed.states_of(np.array([[1050.0, 50.0, EAST]]))[0]), ACTIONS.index("move"), True)
+    assert _blocked_drives(guessed, starts) == [False, False, True, True]
+    far = _corridor_planner(None)  # the sonar stopped it 450 mm along: the drive from 1550 mm is blocked too
+    far.block(int(far.states_of(np.array([[1050.0, 50.0, EAST]]))[0]), ACTIONS.index("move"), True,
+              (1050.0, 50.0, EAST), 450.0)
+    assert _blocked_drives(far, starts + [2050.0]) == [False, False, True, True, False]

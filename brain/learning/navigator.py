@@ -275,10 +275,11 @@ class Navigator:
         return ActionChoice(name=self.model.counts.actions[index], state=state,
                             confidence=self._localization.confidence, greedy=greedy)
 
-    def report(self, action: str, outcome: str = "done") -> None:
+    def report(self, action: str, outcome: str = "done", distance_mm: float | None = None) -> None:
         """The action that was actually executed since the last observation (the
         chosen one, or an enforced one such as an obstacle escape) and how it
-        ended; the next ``observe`` learns from it. An action the model has never
+        ended (``distance_mm``, how far it drove by odometry, is not used: the
+        states have no metric pose); the next ``observe`` learns from it. An action the model has never
         seen (say an escape manoeuvre missing from the training data) cannot be
         learnt: the belief forgets where the robot was instead."""
         if self._localization is None:

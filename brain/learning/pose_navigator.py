@@ -9,8 +9,8 @@
         if navigator.at_goal:
             break
         choice = navigator.next_action()
-        outcome = robot.do(choice.name)
-        navigator.report(choice.name, outcome)
+        outcome, distance_mm = robot.do(choice.name)  # how it ended; how far it drove by odometry
+        navigator.report(choice.name, outcome, distance_mm)
 
 Localization is appearance-based Monte Carlo localization on the map's pictures
 (``pose_localizer``); about to stop, the picture's keypoints must agree (``goal_keypoints``).
@@ -311,8 +311,8 @@ class PoseNavigator:
             index, greedy = int(self.rng.choice(np.flatnonzero(self._selectable))), False
         return PoseChoice(self.model.actions[index], state, confidence, greedy, self._squared(index))
 
-    def report(self, action: str, outcome: str = "done") -> None:
-        """What was actually done since the last picture, and how it ended."""
+    def report(self, action: str, outcome: str = "done", distance_mm: float | None = None) -> None:
+        """What was done since the last picture, how it ended and how far it drove (``distance_mm``, odometry)."""
         if self._estimate is None:
             raise LearningError("observe a picture before reporting an action")
         names = self.model.actions
@@ -323,7 +323,7 @@ class PoseNavigator:
             self._homed = self.home_moves  # the way to the goal picture's spot is not free from here
         if (blocked and self.learn and index is not None and self._selectable[index]
                 and self._estimate.state >= 0 and self._estimate.confidence >= self.learn_confidence):
-            self.planner_model.block(self._estimate.state, index, self.block_around)
+            self.planner_model.block(self._estimate.state, index, self.block_around, self._estimate.pose, distance_mm)
         self.planner_model.acted()
         if (goals := self.goal_cells.acted()) is not None:
             self._goals = self.planner_model.aim_at(goals)

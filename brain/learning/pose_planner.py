@@ -250,13 +250,17 @@ class LatticePlanner:
         w = weights[known]
         return w @ np.where(np.isfinite(q), q, 0.0) / w.sum() + np.where(self.selectable, 0.0, -np.inf)
 
-    def block(self, state: int, action: int, around: bool = False) -> None:
+    def block(self, state: int, action: int, around: bool = False, pose=None, distance_mm: float | None = None) -> None:
         """The action went nowhere from this lattice state: learn it and replan. With
         ``around``, a drive ends blocked from every state whose path the same way passes
-        where this one was stopped (``past_stops`` from halfway along its motion)."""
+        where this one was stopped (``past_stops``): ``distance_mm`` (the odometry's) ahead of
+        ``pose`` (x_mm, y_mm, theta_rad: where it set out), else halfway along the action's motion."""
         states = np.array([state])
         if around:
-            stop = compose(self.centres[state], 0.5 * self.motions[action])
+            if pose is None or distance_mm is None:
+                stop = compose(self.centres[state], 0.5 * self.motions[action])
+            else:
+                stop = compose(np.asarray(pose, dtype=np.float64), np.array([float(distance_mm), 0.0, 0.0]))
             states = np.union1d(states, np.flatnonzero(past_stops(self.centres, self.motions[action], stop[None])))
         changed = False
         for s in states.tolist():
