@@ -17,12 +17,16 @@ learned from the training data:
   may well end early and back off, but a stop's place is known only to the
   map's error, and the last step to a goal a wall's length away passes close
   to where training moves towards that wall were stopped. A bump while driving
-  blocks that pose's action at once and the plan is solved again;
+  blocks that pose's action at once and the plan is solved again, and with
+  ``around`` every drive that passes where the odometry says it was stopped
+  (``block``: after a back-off the robot stands a few hundred mm from where it
+  bumped, on another lattice pose whose drive meets the same box);
   ``reopen_after`` actions later the way is open again (``acted``), since what
   blocked it may have been someone walking by. Measured on the default arena's
   another day, where a person walks to and fro across the way north from
   scenario 2's start: blocked for good, a run there bumped into them 48 times in
-  100 actions and gave up with its belief right.
+  100 actions and gave up with its belief right. With ``around`` (seed-1 model,
+  20 runs per start), for good 70 of 80 arrived there, reopened after 20 actions 75.
 
 Value iteration (thesis 2.1.3) on this deterministic model: goal poses keep the
 goal value, every other pose the discounted best successor (discounted once more

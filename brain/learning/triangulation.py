@@ -60,7 +60,10 @@ class Triangulator:
 
     def place(self, verification) -> np.ndarray | None:
         """The map pose (x_mm, y_mm, theta_rad) ``verification``'s picture was taken at, its
-        heading the verified place's; None when no candidate tells."""
+        heading the verified place's; None when no candidate tells, or when one candidate alone
+        puts it farther than ``near_mm`` from the verified place: its depth is only the assumed
+        one, and a wrong view change carried along it lands anywhere (the office's meeting-room
+        goal: verified 97 mm from the truth, triangulated 1.9 m off, outside the building)."""
         origins, directions, weights = self._view_changes(verification)
         if not weights:
             return None
@@ -79,6 +82,9 @@ class Triangulator:
             solution = np.linalg.lstsq(design * root[:, None], target * root, rcond=None)[0]
             miss = np.hypot(*(design[:2 * k] @ solution - target[:2 * k]).reshape(2, k))
             robust = 1.0 / (1.0 + (miss / self.spread_mm) ** 2)
+        off_mm = math.hypot(solution[0] - verification.place[0], solution[1] - verification.place[1])
+        if k < 2 and off_mm > self.near_mm:
+            return None
         return np.array([solution[0], solution[1], verification.place[2]])
 
     def _view_changes(self, verification) -> tuple[list, list, list]:
