@@ -50,3 +50,14 @@ def test_one_candidate_carried_far_along_an_assumed_depth_is_refused():
     near = {0: ViewChange(40, math.exp(0.05), 0.0, 0.0)}  # a step 150 mm ahead at the assumed 3 m
     place = _triangulator(near, poses).place(_verification([0], poses[0]))
     assert place is not None and 100.0 < place[0] - 8434.0 < 200.0
+
+
+def test_a_view_change_that_tells_nothing_finite_is_left_out():
+    """A degenerate homography's numbers (a turn or shift not finite) must not reach the solver: the
+    candidate whose turn is unknown is turned by the compass, the one whose shift is not finite is left out."""
+    poses = np.array([[1600.0, 1000.0, 0.0], [2400.0, 1000.0, 0.0], [2000.0, 1000.0, 0.0]])
+    changes = {0: ViewChange(40, math.exp(400.0 / 3000.0), 0.0, math.nan),
+               1: ViewChange(40, math.exp(-400.0 / 3000.0), 0.0, 0.0),
+               2: ViewChange(40, 1.0, math.inf, 0.0)}
+    place = _triangulator(changes, poses).place(_verification([0, 1, 2], [2000.0, 1000.0, 0.0]))
+    assert place is not None and np.all(np.isfinite(place)) and abs(place[0] - 2000.0) < 30.0

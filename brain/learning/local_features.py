@@ -26,6 +26,7 @@ Training pictures are read from their files, once per process and file
 from __future__ import annotations
 
 import logging
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -86,7 +87,8 @@ def camera_turn(homography: np.ndarray, width_px: int, height_px: int, focal_px:
     if abs(float(normals[best][2, 0])) < facing:
         return None
     rotation = rotations[best]
-    return float(np.arctan2(rotation[0, 2], rotation[0, 0]))
+    turn = float(np.arctan2(rotation[0, 2], rotation[0, 0]))
+    return turn if math.isfinite(turn) else None
 
 
 class LocalFeatures:
@@ -141,7 +143,7 @@ class LocalFeatures:
         turn = None if focal_px is None else camera_turn(shared[2], width_px, height_px, focal_px)
         similarity, _ = cv2.estimateAffinePartial2D(shared[0], shared[1], method=cv2.RANSAC,
                                                     ransacReprojThreshold=self.pixel_error)
-        if similarity is None:
+        if similarity is None or not np.all(np.isfinite(similarity)):  # a degenerate fit: it tells nothing
             return None
         centre = np.array([width_px / 2.0, height_px / 2.0])
         moved = similarity[:, :2] @ centre + similarity[:, 2]

@@ -99,10 +99,12 @@ class Triangulator:
             training = self.training_keypoints(int(index))
             change = None if training is None else self.features.view_change(training, verification.keypoints,
                                                                               width, height, focal)
-            if change is None or change.scale <= 0 or change.inliers < self.least_inliers:
+            if (change is None or not change.scale > 0 or not math.isfinite(change.scale * change.shift_px)
+                    or change.inliers < self.least_inliers):
                 continue
             # Where the homography cannot tell the turn, the compass's (the verified place's heading) serves.
-            turn = change.turn_rad if change.turn_rad is not None else float(wrap(verification.place[2] - pose[2]))
+            told = change.turn_rad is not None and math.isfinite(change.turn_rad)
+            turn = change.turn_rad if told else float(wrap(verification.place[2] - pose[2]))
             ahead = math.log(change.scale)
             left = float(wrap(math.atan2(change.shift_px, focal) - turn))
             c, s = math.cos(pose[2]), math.sin(pose[2])
