@@ -307,8 +307,12 @@ def test_a_turn_ends_on_the_lattice_axes_by_the_believed_heading():
     assert navigator._squared(left) == pytest.approx(80.0, abs=0.5)  # ends at 180, not 190
     assert navigator._squared(right) == pytest.approx(-100.0, abs=0.5)  # ends at 0, not 10
     assert navigator._squared(move) is None
-    navigator.observe_true_pose(np.array([1000.0, 1000.0, math.radians(-140.0)]))  # 40 deg off: too far to tell
-    assert navigator._squared(left) is None
+    navigator.observe_true_pose(np.array([1000.0, 1000.0, math.radians(-140.0)]))  # ends 40 deg off -90: squared
+    assert navigator._squared(left) == pytest.approx(50.0, abs=0.5)
+    narrow = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0, square_turns=30.0)
+    narrow.set_goal_pose(model.poses[400])
+    narrow.observe_true_pose(np.array([1000.0, 1000.0, math.radians(-140.0)]))
+    assert narrow._squared(left) is None  # within 30 deg only: too far to tell
     unsquared = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0, square_turns=0.0)
     unsquared.set_goal_pose(model.poses[400])
     unsquared.observe_true_pose(np.array([1000.0, 1000.0, math.radians(100.0)]))

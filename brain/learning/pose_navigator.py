@@ -103,7 +103,7 @@ class PoseNavigator:
                  reopen_after: int = 20, keypoint_arrive_mm: float = 300.0, keypoint_home: int = 0,
                  home_depth_mm: float = 3000.0, home_scale: float = 0.1, home_turn_deg: float = 5.0,
                  along_sigma_mm: float = 0.0, home_camera_turn: bool = False, goal_cells: int = 0,
-                 square_turns: float = 30.0, stop_cost: float = 0.0, block_around: bool = True,
+                 square_turns: float = 45.0, stop_cost: float = 0.0, block_around: bool = True,
                  home_goal: bool = True, triangulate: bool = True, keypoint_stop: bool = True) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
