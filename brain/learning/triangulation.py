@@ -99,8 +99,8 @@ class Triangulator:
             training = self.training_keypoints(int(index))
             change = None if training is None else self.features.view_change(training, verification.keypoints,
                                                                               width, height, focal)
-            if (change is None or not change.scale > 0 or not math.isfinite(change.scale * change.shift_px)
-                    or change.inliers < self.least_inliers):
+            if (change is None or not (math.isfinite(change.scale) and math.isfinite(change.shift_px))
+                    or change.scale <= 0 or change.inliers < self.least_inliers):
                 continue
             # Where the homography cannot tell the turn, the compass's (the verified place's heading) serves.
             told = change.turn_rad is not None and math.isfinite(change.turn_rad)
