@@ -279,9 +279,10 @@ class Navigator:
         """The action that was actually executed since the last observation (the
         chosen one, or an enforced one such as an obstacle escape) and how it
         ended (``distance_mm``, how far it drove by odometry, is not used: the
-        states have no metric pose); the next ``observe`` learns from it. An action the model has never
-        seen (say an escape manoeuvre missing from the training data) cannot be
-        learnt: the belief forgets where the robot was instead."""
+        states have no metric pose); the next ``observe`` learns from it. An
+        action the model has never seen (say an escape manoeuvre missing from
+        the training data) cannot be learnt: the belief forgets where the robot
+        was instead."""
         if self._localization is None:
             raise LearningError("observe a picture before reporting an action")
         names = self.model.counts.actions

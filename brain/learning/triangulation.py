@@ -55,9 +55,6 @@ class Triangulator:
         self.spread_mm, self.near_mm = float(spread_mm), float(near_mm)
         self.least_inliers = int(least_inliers)
 
-    def focal_px(self, width_px: int) -> float:
-        return focal_px(width_px, self.hfov_deg)
-
     def place(self, verification) -> np.ndarray | None:
         """The map pose (x_mm, y_mm, theta_rad) ``verification``'s picture was taken at, its
         heading the verified place's; None when no candidate tells, or when one candidate alone
@@ -91,7 +88,7 @@ class Triangulator:
         """Per verified training picture that tells: its position (mm), the direction of
         the picture's step from it per mm of depth (map frame) and its shared keypoints."""
         width, height = verification.width, verification.height
-        focal = self.focal_px(width)
+        focal = focal_px(width, self.hfov_deg)
         origins, directions, weights = [], [], []
         poses = self.poses[verification.candidates]
         near = poses_near(poses, verification.place, self.near_mm, math.radians(45.0))
