@@ -151,6 +151,8 @@ class NavigateToGoal(Behaviour):
         self.request = self.actions.request(name, self.name, timeout_s=self.timeout_s)
         if getattr(choice, "rotation_deg", None) is not None:  # a turn squared to the lattice: still the same action
             self.request = replace(self.request, rotation_deg=float(choice.rotation_deg))
+        if getattr(choice, "distance_mm", None) is not None:  # the last drive, shortened to end on the goal
+            self.request = replace(self.request, distance_mm=float(choice.distance_mm))
         return Status.RUNNING
 
     def on_result(self, result: ActionResult) -> None:

@@ -147,6 +147,40 @@ def test_obstacle_avoidance_overrides_navigation(tmp_path):
     assert navigator.reports[1] == ("obstacle", "done", -300.0)
 
 
+def test_navigation_drives_a_shortened_step_and_a_squared_turn_as_the_navigator_asks():
+    clock = VirtualClock()
+    memory = Memory(clock)
+
+    class Choice:
+        def __init__(self, name, rotation_deg=None, distance_mm=None):
+            self.name, self.rotation_deg, self.distance_mm = name, rotation_deg, distance_mm
+
+    class LastStep:
+        at_goal = False
+        reports = []
+        choices = [Choice("left", rotation_deg=80.0), Choice("move", distance_mm=200.0), Choice("move")]
+
+        def observe(self, image, odom_pose=None):
+            return None
+
+        def next_action(self):
+            return self.choices[len(self.reports)]
+
+        def report(self, action, outcome, distance_mm=None):
+            self.reports.append((action, outcome, distance_mm))
+
+    navigator = LastStep()
+    with clock.participant():
+        clock.start_thread(camera_frames(clock, memory), "camera")
+        brain, body, _ = make_brain(clock, memory)
+        navigate = NavigateToGoal(memory, clock, navigator, ActionSet.thesis(), max_actions=3,
+                                  max_time_s=500.0, timeout_s=10.0)
+        brain.set_mode("testing", [navigate])
+        brain.run(until=brain.mode_finished, max_cycles=10_000)
+    assert body.started == [(0.0, 80.0), (200.0, 0.0), (500.0, 0.0)]
+    assert [(a, round(d)) for a, _, d in navigator.reports] == [("left", 0), ("move", 200), ("move", 500)]
+
+
 def test_navigation_gives_up_after_max_actions():
     clock = VirtualClock()
     memory = Memory(clock)

@@ -319,3 +319,24 @@ def test_a_turn_ends_on_the_lattice_axes_by_the_believed_heading():
     assert unsquared._squared(left) is None
     choice = navigator.next_action()
     assert choice.rotation_deg is None or choice.name in ("left", "right")
+
+
+def test_a_belief_a_look_alike_pulled_to_the_goal_does_not_stop_the_robot():
+    """Two thirds of the particles at the goal, spread over its headings (a far look-alike's picture drew
+    them there at once), the densest third where the robot drove: the belief's estimate stands 2 m from
+    the goal, and the robot goes on; once the estimate is there too, it stops."""
+    from brain.learning.pose_belief import PoseEstimate
+
+    model, _, _ = _model([wander(800, seed=9)], Appearance(seed=1))
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0)
+    goal = model.poses[400]
+    navigator.set_goal_pose(goal)
+    rng = np.random.default_rng(3)
+    spread = goal + np.column_stack([rng.normal(0.0, 80.0, (266, 2)), rng.uniform(-0.6, 0.6, 266)])
+    elsewhere = np.repeat((goal + [2000.0, 0.0, 0.0])[None], 134, axis=0)
+    for poses in (np.vstack([spread, elsewhere]), spread):
+        navigator.filter.poses, navigator.filter.weights = poses, np.full(len(poses), 1.0 / len(poses))
+        here = navigator.filter.estimate(*navigator.place_sigma)
+        navigator._estimate = PoseEstimate(tuple(here), 1.0, int(navigator.planner_model.states_of(here[None])[0]), 0.0)
+        assert navigator.filter.mass_near(goal, *navigator.arrive) >= navigator.arrive_confidence
+        assert navigator.at_goal is (len(poses) == len(spread))

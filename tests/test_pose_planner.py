@@ -32,11 +32,12 @@ def test_a_drive_is_stopped_where_a_training_move_the_same_way_was():
 
 
 def _corridor_planner(stops):
-    """A straight corridor east along y = 0 that training robots drove both ways."""
+    """A straight corridor east along y = 0 that training robots drove both ways (whole steps only)."""
     xs = np.arange(0.0, 3001.0, 100.0)
     poses = np.vstack([np.column_stack([xs, np.zeros_like(xs), np.full_like(xs, h)]) for h in (EAST, math.pi)])
     motions = np.array([MOTIONS[a] for a in ACTIONS])
-    return LatticePlanner(FreeSpace(poses, [], 100.0), motions, np.ones(3, dtype=bool), 16, stops=stops)
+    return LatticePlanner(FreeSpace(poses, [], 100.0), motions, np.ones(3, dtype=bool), 16, stops=stops,
+                          short_drives=False)
 
 
 def test_a_drive_past_a_training_stop_costs_the_plan_more_actions():
@@ -90,3 +91,48 @@ def test_a_bump_blocks_the_drives_past_where_the_odometry_says_it_stopped():
     far.block(int(far.states_of(np.array([[1050.0, 50.0, EAST]]))[0]), ACTIONS.index("move"), True,
               (1050.0, 50.0, EAST), 450.0)
     assert _blocked_drives(far, starts + [2050.0]) == [False, False, True, True, False]
+
+
+def _room_planner(short_drives, reopen_after=0):
+    """An open 3 x 3 m room that training robots drove all over, every way."""
+    xs = np.arange(0.0, 3001.0, 100.0)
+    poses = np.array([(x, y, h) for x in xs for y in xs for h in (EAST, NORTH, math.pi, -NORTH)])
+    motions = np.array([MOTIONS[a] for a in ACTIONS])
+    return LatticePlanner(FreeSpace(poses, [], 100.0), motions, np.ones(3, dtype=bool), 16,
+                          reopen_after=reopen_after, short_drives=short_drives)
+
+
+def test_the_last_drive_shortened_reaches_a_goal_the_whole_steps_miss():
+    """Whole 500 mm drives along the axes reach every fifth cell in x and y from a pose, and a
+    275 mm goal disc leaves some of those repeats out: from there no plan reaches the goal, every
+    action valued 0. The last drive ended early, whole cells along, gets there from every pose,
+    inside the disc."""
+    goal = np.array([1500.0, 1500.0, NORTH])
+    whole, short = _room_planner(False), _room_planner(True)
+    for planner in (whole, short):
+        planner.set_goal(goal, 275.0, math.radians(40.0))
+    on_axes = np.isclose(np.cos(2.0 * whole.centres[:, 2]) ** 2, 1.0)  # headings along the room's walls
+    assert (whole.values[on_axes] == 0).sum() > 0.05 * on_axes.sum()
+    assert (short.values[on_axes] > 0).all()
+    move = ACTIONS.index("move")
+    corner = int(short.states_of(np.array([[1250.0, 1250.0, NORTH]]))[0])  # its whole step ends 354 mm off
+    assert whole.values[whole.successor[corner, move]] == 0.0
+    assert short.shortened(corner, move) == pytest.approx(200.0)  # to (1250, 1450): 255 mm from the goal
+    before = int(short.states_of(np.array([[1450.0, 950.0, NORTH]]))[0])
+    assert short.shortened(before, move) is None  # the whole step ends on the goal: no need
+    assert short.shortened(corner, ACTIONS.index("left")) is None
+    assert short.q(np.array([corner]))[0, move] == pytest.approx(95.0)
+
+
+def test_a_bump_blocks_the_shortened_drive_until_the_way_reopens():
+    planner = _room_planner(True, reopen_after=2)
+    planner.set_goal(np.array([1500.0, 1500.0, NORTH]), 275.0, math.radians(40.0))
+    move = ACTIONS.index("move")
+    corner = int(planner.states_of(np.array([[1250.0, 1250.0, NORTH]]))[0])
+    planner.block(corner, move)
+    assert planner.shortened(corner, move) is None and planner.values[corner] < 95.0
+    planner.set_goal(np.array([1500.0, 1500.0, NORTH]), 275.0, math.radians(40.0))  # a new goal keeps the block
+    assert planner.shortened(corner, move) is None
+    for _ in range(3):
+        planner.acted()
+    assert planner.shortened(corner, move) == pytest.approx(200.0)

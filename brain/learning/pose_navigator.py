@@ -8,17 +8,16 @@
         navigator.observe(camera_image, odom_pose)    # odometry (x_mm, y_mm, theta_deg), or None
         if navigator.at_goal:
             break
-        choice = navigator.next_action()
-        outcome, distance_mm = robot.do(choice.name)  # how it ended; how far it drove by odometry
+        choice = navigator.next_action()              # .name; .rotation_deg, .distance_mm: None or what to do instead
+        outcome, distance_mm = robot.do(choice)       # how it ended; how far it drove by odometry
         navigator.report(choice.name, outcome, distance_mm)
 
 Localization is appearance-based Monte Carlo localization on the map's pictures
 (``pose_localizer``); about to stop, the picture's keypoints must agree (``goal_keypoints``).
 
-Planning is value iteration over a fine lattice of poses (``pose_planner``); the action is the
-believed pose's best (with ``qmdp``: over the particles' action values, weighed), epsilon-greedily.
-A move that ended blocked is learned at once: that lattice pose's action leads nowhere, and the plan
-is solved again.
+Planning is value iteration over a fine lattice of poses (``pose_planner``); the action is the believed pose's
+best (with ``qmdp``: over the particles' action values, weighed), epsilon-greedily, a turn squared to the axes and
+the last drive shortened to end on the goal. A move that ended blocked is learned at once, and the plan solved again.
 
 The goal comes as a picture; one picture may stand for several places (a wall seen from close by
 looks alike all along it), so the navigator keeps a short list of goal places (``picture_matcher``
@@ -56,6 +55,7 @@ class PoseChoice:
     confidence: float
     greedy: bool
     rotation_deg: float | None = None  # a turn squared to the lattice's axes (``square_turns``); None: the action's own
+    distance_mm: float | None = None  # the last drive, shortened to end on the goal (``short_drives``); None: its own
 
 
 class PoseNavigator:
@@ -79,7 +79,8 @@ class PoseNavigator:
     the whole belief; ``learn``: bumps block the plan (when the belief holds ``learn_confidence`` near its pose; for
     ``reopen_after`` actions: ``LatticePlanner``); ``square_turns`` [deg]: a turn ends on the nearest of the
     lattice's axes by the believed heading, when that lies within this much of where the action's own turn would end
-    (``squared_turn``); ``stop_cost``: how many actions more the plan counts for a drive past where a training move
+    (``squared_turn``); ``short_drives``: the last drive may end early, on the goal (``LatticePlanner.shortened``);
+    ``stop_cost``: how many actions more the plan counts for a drive past where a training move
     the same way was stopped (``pose_planner.past_stops``; 0: not at all); ``block_around``: a bump blocks the drive
     from every lattice pose whose path the same way passes where it was stopped (``LatticePlanner.block``);
     ``home_goal``: the goal place triangulated from its picture's keypoints (``GoalKeypoints.homed_place``); else
@@ -88,23 +89,22 @@ class PoseNavigator:
 
     def __init__(self, model: PoseModel, epsilon: float = 0.1, planner: str = "value-iteration",
                  rng: np.random.Generator | None = None, particles: int = 400, matches: int = 24,
-                 place_sigma_mm: float = 250.0, place_sigma_deg: float = 15.0,
-                 motion_fraction: float = 0.06, motion_floor_mm: float = 20.0, motion_floor_deg: float = 2.0,
-                 resetting: float = 0.03, arrive_mm: float = 350.0, arrive_deg: float = 40.0,
-                 picture_arrive_mm: float = 275.0, picture_arrive_deg: float = 40.0,
-                 arrive_confidence: float = 0.6, goal_match: float | None = 2.5, goal_hypotheses: int = 4,
-                 goal_sharpness: float = 4.0, qmdp: bool = False, goal_value: float = 100.0, discount: float = 0.95,
-                 learn: bool = True, learn_confidence: float = 0.5, use_compass: bool = True,
+                 place_sigma_mm: float = 250.0, place_sigma_deg: float = 15.0, motion_fraction: float = 0.06,
+                 motion_floor_mm: float = 20.0, motion_floor_deg: float = 2.0, resetting: float = 0.03,
+                 arrive_mm: float = 350.0, arrive_deg: float = 40.0, picture_arrive_mm: float = 275.0,
+                 picture_arrive_deg: float = 40.0, arrive_confidence: float = 0.6, goal_match: float | None = 2.5,
+                 goal_hypotheses: int = 4, goal_sharpness: float = 4.0, qmdp: bool = False, goal_value: float = 100.0,
+                 discount: float = 0.95, learn: bool = True, learn_confidence: float = 0.5, use_compass: bool = True,
                  compass_sigma: float = 0.05, goal_compass: float = 0.5, close_compass: float = 0.35,
                  close_arrive_mm: float = 500.0, search_by_compass: bool = True, localize_sigma: float = 0.1,
-                 compass_rows: float = 0.5, localize_rows: bool = False, home_zoom: float = 1.1,
-                 home_moves: int = 2, strict_goal: float = 0.4, verify_goal: bool = True,
-                 verify_stop_mm: float = 750.0, keypoint_compass: float = 0.35, keypoint_share: float = 0.5,
-                 reopen_after: int = 20, keypoint_arrive_mm: float = 300.0, keypoint_home: int = 0,
-                 home_depth_mm: float = 3000.0, home_scale: float = 0.1, home_turn_deg: float = 5.0,
-                 along_sigma_mm: float = 0.0, home_camera_turn: bool = False, goal_cells: int = 0,
-                 square_turns: float = 45.0, stop_cost: float = 0.0, block_around: bool = True,
-                 home_goal: bool = True, triangulate: bool = True, keypoint_stop: bool = True) -> None:
+                 compass_rows: float = 0.5, localize_rows: bool = False, home_zoom: float = 1.1, home_moves: int = 2,
+                 strict_goal: float = 0.4, verify_goal: bool = True, verify_stop_mm: float = 750.0,
+                 keypoint_compass: float = 0.35, keypoint_share: float = 0.5, reopen_after: int = 20,
+                 keypoint_arrive_mm: float = 300.0, keypoint_home: int = 0, home_depth_mm: float = 3000.0,
+                 home_scale: float = 0.1, home_turn_deg: float = 5.0, along_sigma_mm: float = 0.0,
+                 home_camera_turn: bool = False, goal_cells: int = 0, square_turns: float = 45.0,
+                 short_drives: bool = True, stop_cost: float = 0.0, block_around: bool = True, home_goal: bool = True,
+                 triangulate: bool = True, keypoint_stop: bool = False) -> None:
         if planner not in PLANNERS:
             raise LearningError(f"planner must be one of {', '.join(PLANNERS)}, not {planner!r}")
         if not 0.0 <= epsilon <= 1.0:
@@ -121,8 +121,7 @@ class PoseNavigator:
         self.goal_hypotheses, self._hypotheses, self._hypothesis, self._misses = int(goal_hypotheses), [], 0, 0
         self.qmdp, self.learn, self.learn_confidence = bool(qmdp), learn, float(learn_confidence)
         self.goal_compass, self.close_compass = float(goal_compass), float(close_compass)
-        self.close_arrive_mm, self.home_goal = float(close_arrive_mm), bool(home_goal)
-        self.keypoint_stop = bool(keypoint_stop)
+        self.close_arrive_mm, self.home_goal, self.keypoint_stop = float(close_arrive_mm), home_goal, keypoint_stop
         self.home_zoom, self.home_moves, self.strict_goal = float(home_zoom), int(home_moves), float(strict_goal)
         self._homed, self._homing, self._strict = 0, False, False  # homing moves made, one due; a strict goal
         self._refuted = False  # the keypoints refuted a stop
@@ -140,7 +139,7 @@ class PoseNavigator:
         cell_mm, headings = lattice_for(model.motions)
         self.planner_model = LatticePlanner(FreeSpace(model.poses, [model.paths()], cell_mm), model.motions,
                                             self._selectable, headings, discount, goal_value, int(reopen_after),
-                                            model.stops() if stop_cost else None, float(stop_cost))
+                                            model.stops() if stop_cost else None, float(stop_cost), bool(short_drives))
         self.localizer = PoseLocalizer(self.pictures, self.rng, particles, self.place_sigma, motion_fraction,
                                        np.array([motion_floor_mm, math.radians(motion_floor_deg)]), resetting,
                                        along_sigma_mm, self.planner_model.free.is_free)
@@ -151,6 +150,7 @@ class PoseNavigator:
         self._reported: int | None = None
         self.square_turns, self.block_around = math.radians(float(square_turns)), bool(block_around)
         self.last_outcome: str | None = None
+        self._short_mm: float | None = None  # the last choice's shortened drive
 
     # ------------------------------------------------------------------ goal
     def describe(self, image: np.ndarray) -> np.ndarray:
@@ -162,11 +162,9 @@ class PoseNavigator:
 
     def set_goal_features(self, appearance: np.ndarray, tolerance: float = 0.0,
                           picture: np.ndarray | None = None) -> list[int]:
-        """Aim at where the goal picture was taken. One picture is often ambiguous
-        (a far wall changes little over a step; two walls may look alike), so its
-        matches give up to ``goal_hypotheses`` places, the most likely first;
-        when the robot believes it stands at one but its picture does not match
-        the goal picture, it drops that place and aims at the next."""
+        """Aim at where the goal picture was taken. One picture is often ambiguous (a far wall changes little
+        over a step; two walls may look alike), so its matches give up to ``goal_hypotheses`` places, the most
+        likely first; when the robot believes it stands at one but its picture does not match, it aims at the next."""
         self._hypotheses, best_compass = self.pictures.goal_places(appearance, self.place_sigma,
                                                                    self.goal_hypotheses, picture)
         self._strict = best_compass is not None and best_compass > self.strict_goal
@@ -272,18 +270,19 @@ class PoseNavigator:
 
     @property
     def at_goal(self) -> bool:
-        """The belief holds ``arrive_confidence`` of its mass within the arrival tolerance of the
-        goal pose and, when the goal came as a picture, the current picture is within ``goal_match``
-        (in same-spot scales) of it: a belief that jumped onto a look-alike of the goal does not stop
-        the robot. A view the compass finds within ``close_compass`` of the goal picture widens the
-        tolerance to ``close_arrive_mm`` (measured: 25 of 80 runs gave up within 500 mm of the goal);
-        so does, with ``keypoint_stop``, a picture its keypoints place within ``keypoint_arrive_mm`` of
-        the goal place: the robot's steps may not bring it closer. Not while the goal picture says it
-        was taken a step ahead (``_goal_ahead``)."""
+        """The belief holds ``arrive_confidence`` of its mass within the arrival tolerance of the goal pose, its
+        densest part (the estimate) within ``close_arrive_mm`` of it, and, when the goal came as a picture, the
+        current picture is within ``goal_match`` (in same-spot scales) of it: a belief that jumped onto a look-alike
+        of the goal does not stop the robot, nor one that a look-alike pulled two thirds of the way there in one
+        picture. A view the compass finds within ``close_compass`` of the goal picture widens the tolerance to
+        ``close_arrive_mm`` (measured: 25 of 80 runs gave up within 500 mm of the goal); so does, with
+        ``keypoint_stop``, a picture its keypoints place within ``keypoint_arrive_mm`` of the goal place. Not
+        while the goal picture says it was taken a step ahead (``_goal_ahead``)."""
         return self._arrived() and not self._homing and not self._refuted
 
     def _arrived(self) -> bool:
-        if self._estimate is None or self.goal_pose is None:
+        here, goal = (None, None) if self._estimate is None else (self._estimate.pose, self.goal_pose)
+        if goal is None or math.hypot(here[0] - goal[0], here[1] - goal[1]) > self.close_arrive_mm:
             return False
         if self.pictures.goal_weighted is None or self.goal_match is None or self.pictures.last_weighted is None:
             return self.filter.mass_near(self.goal_pose, *self.arrive) >= self.arrive_confidence
@@ -309,7 +308,8 @@ class PoseNavigator:
             index, greedy = pick.index, pick.greedy
         else:
             index, greedy = int(self.rng.choice(np.flatnonzero(self._selectable))), False
-        return PoseChoice(self.model.actions[index], state, confidence, greedy, self._squared(index))
+        self._short_mm = self.planner_model.shortened(state, index) if greedy else None
+        return PoseChoice(self.model.actions[index], state, confidence, greedy, self._squared(index), self._short_mm)
 
     def report(self, action: str, outcome: str = "done", distance_mm: float | None = None) -> None:
         """What was done since the last picture, how it ended and how far it drove (``distance_mm``, odometry)."""
@@ -318,7 +318,11 @@ class PoseNavigator:
         names = self.model.actions
         blocked = str(outcome) in BLOCKED_OUTCOMES
         index = self._reported = names.index(action) if action in names else None
-        self.localizer.moved(None if index is None else self.model.motions[index], blocked)
+        motion = None if index is None else self.model.motions[index]
+        if motion is not None and index == self._forward and self._short_mm:  # a shortened drive went so far
+            motion = motion * self._short_mm / math.hypot(motion[0], motion[1])
+        self.localizer.moved(motion, blocked)
+        self._short_mm, self.last_outcome = None, str(outcome)
         if blocked and self._homing:
             self._homed = self.home_moves  # the way to the goal picture's spot is not free from here
         if (blocked and self.learn and index is not None and self._selectable[index]
@@ -327,7 +331,6 @@ class PoseNavigator:
         self.planner_model.acted()
         if (goals := self.goal_cells.acted()) is not None:
             self._goals = self.planner_model.aim_at(goals)
-        self.last_outcome = str(outcome)
 
     def forget_position(self) -> None:
         self.localizer.forget()
@@ -335,18 +338,15 @@ class PoseNavigator:
 
     # ------------------------------------------------------------------ internals
     def _squared(self, index: int) -> float | None:
-        """``pose_planner.squared_turn`` of action ``index`` from the believed
-        heading, only when the belief is sure of its pose (None: turn as the action does)."""
+        """``squared_turn`` of action ``index`` from the believed heading when the belief is sure (None: its own)."""
         if self._estimate is None or self._estimate.confidence < self.learn_confidence:
             return None
         return squared_turn(self.model.motions[index], self._estimate.pose[2], self.square_turns)
 
     def _goal_ahead(self) -> bool:
-        """Arrived by the belief and the picture, but the goal picture looks like
-        today's magnified by ``home_zoom`` or more (``visual_homing``): it was
-        taken ahead, so the robot moves on, up to ``home_moves`` times per goal
-        place. The goal place, estimated from other pictures, may lie a lattice
-        step from where the goal picture was taken."""
+        """Arrived by the belief and the picture, but the goal picture looks like today's magnified by
+        ``home_zoom`` or more (``visual_homing``): it was taken ahead, so the robot moves on, up to ``home_moves``
+        times per goal place (estimated from other pictures, it may lie a step from the goal picture's)."""
         if (not self.home_zoom or self._forward is None or self._homed >= self.home_moves
                 or self.pictures.goal_raw is None or not self._arrived()):
             return False

@@ -32,6 +32,17 @@ Value iteration (thesis 2.1.3) on this deterministic model: goal poses keep the
 goal value, every other pose the discounted best successor (discounted once more
 for each action a drive past a stop costs). The action values of the belief's
 particles are averaged (QMDP) by the navigator.
+
+**The last drive, shortened** (``shortened``). Drives along the axes move a whole
+number of cells, so the lattice poses one pose reaches repeat every step (500 mm)
+in x and y, and a goal disc narrower than the step's half-diagonal (354 mm) misses
+some of those repeats: a robot standing on one had no way to the goal at all,
+every action valued 0 and chosen at random (traced on the default arena: 15% of
+the pose map's steps, with a 275 mm disc). A forward drive may therefore end
+early, whole cells along, where it ends on a goal pose: the robot drives that far
+instead of the whole step, as a turn squared to the axes turns less. Every repeat
+then has a way into the disc along the goal's axis (the disc is more than a step
+wide), and the stop stays as precise as the disc.
 """
 
 from __future__ import annotations
@@ -153,7 +164,7 @@ class LatticePlanner:
 
     def __init__(self, free: FreeSpace, motions: np.ndarray, selectable: np.ndarray, headings: int = 16,
                  discount: float = 0.95, goal_value: float = 100.0, reopen_after: int = 0,
-                 stops: np.ndarray | None = None, stop_cost: float = 2.0) -> None:
+                 stops: np.ndarray | None = None, stop_cost: float = 2.0, short_drives: bool = True) -> None:
         if headings < 1:
             raise LearningError("the planning lattice needs at least one heading")
         self.free = free
@@ -179,8 +190,10 @@ class LatticePlanner:
             self.gain[past_stops(self.centres, self.motions[a], stops), a] = self.discount ** (1.0 + float(stop_cost))
         self.values = np.zeros(self.n_states)
         self._goals = np.zeros(0, dtype=np.int64)
+        self.short_drives = bool(short_drives)
+        self.short_mm = np.zeros(self.successor.shape)  # (state, action): a drive this long ends on a goal (0: none)
         self.reopen_after = int(reopen_after)  # actions a blocked way stays blocked (0: for good)
-        self._blocked: dict[tuple[int, int], tuple[int, int]] = {}  # (state, action): (successor, when)
+        self._blocked: dict[tuple[int, int], tuple[int, float, int]] = {}  # (state, action): (successor, short, when)
         self._actions = 0
 
     def states_of(self, poses: np.ndarray) -> np.ndarray:
@@ -218,9 +231,40 @@ class LatticePlanner:
     def aim_at(self, goals: np.ndarray) -> np.ndarray:
         """These lattice states as the goal states; solves the plan."""
         self._goals = np.asarray(goals, dtype=np.int64)
+        self.short_mm = self._short_drives_to(self._goals) if self.short_drives else np.zeros(self.successor.shape)
+        for (state, action), (successor, _, when) in self._blocked.items():  # still blocked: short drives too
+            self._blocked[(state, action)] = (successor, float(self.short_mm[state, action]), when)
+            self.short_mm[state, action] = 0.0
         self.values = np.zeros(self.n_states)
         self.solve()
         return self._goals
+
+    def _short_drives_to(self, goals: np.ndarray) -> np.ndarray:
+        """(state, action) [mm]: how far a forward drive goes, whole cells along and short of its
+        whole step, to end on a goal state, the end nearest the goals' centre (0: it does not)."""
+        short = np.zeros(self.successor.shape)
+        is_goal = np.zeros(self.n_states, dtype=bool)
+        is_goal[goals] = True
+        centre = self.centres[goals, :2].mean(axis=0)
+        for a in np.flatnonzero(self.selectable):
+            motion = self.motions[a]
+            cells = int(math.hypot(motion[0], motion[1]) / self.free.cell_mm + 1e-6)
+            if motion[0] <= 0.0 or abs(motion[2]) > math.radians(10.0) or cells < 2:
+                continue
+            free = np.ones(self.n_states, dtype=bool)
+            nearest = np.full(self.n_states, np.inf)
+            for k in range(1, cells):
+                for half in (k - 0.5, k):
+                    step = motion * np.array([half / cells, half / cells, 0.0])
+                    free &= self.free.is_free(compose(self.centres, np.broadcast_to(step, self.centres.shape)))
+                ends = compose(self.centres, np.broadcast_to(motion * [k / cells, k / cells, 0.0], self.centres.shape))
+                target = self.states_of(ends)
+                off = np.hypot(ends[:, 0] - centre[0], ends[:, 1] - centre[1])
+                better = free & (target >= 0) & is_goal[np.maximum(target, 0)] & (off < nearest)
+                short[better, a] = k / cells * math.hypot(motion[0], motion[1])
+                nearest[better] = off[better]
+            short[is_goal | is_goal[self.successor[:, a]], a] = 0.0  # already there, or the whole step gets there
+        return short
 
     def solve(self, max_sweeps: int = 10_000, threshold: float = 1e-6) -> int:
         """Value iteration to convergence from the current values."""
@@ -228,8 +272,9 @@ class LatticePlanner:
         gain = self.gain[:, self.selectable]
         values = self.values.copy()
         values[self._goals] = self.goal_value
+        shortened = np.where(self.short_mm[:, self.selectable] > 0, gain * self.goal_value, 0.0).max(axis=1)
         for sweep in range(1, max_sweeps + 1):
-            new = (gain * values[chosen]).max(axis=1)
+            new = np.maximum((gain * values[chosen]).max(axis=1), shortened)
             new[self._goals] = self.goal_value
             change = float(np.max(np.abs(new - values)))
             values = new
@@ -241,7 +286,16 @@ class LatticePlanner:
     def q(self, states: np.ndarray) -> np.ndarray:
         """(N, A) action values of lattice states; -inf for actions never chosen."""
         q = self.gain[states] * self.values[self.successor[states]]
+        q = np.where(self.short_mm[states] > 0, np.maximum(q, self.gain[states] * self.goal_value), q)
         return np.where(self.selectable[None, :], q, -np.inf)
+
+    def shortened(self, state: int, action: int) -> float | None:
+        """How far [mm] to drive for ``action`` from lattice ``state`` when its plan is the
+        last drive shortened to end on a goal (None: the whole step)."""
+        if state < 0 or self.short_mm[state, action] <= 0.0:
+            return None
+        whole = self.values[self.successor[state, action]]
+        return float(self.short_mm[state, action]) if self.goal_value > whole else None
 
     def belief_q(self, poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """(A,) action values over a belief (particle poses and weights), each
@@ -268,9 +322,10 @@ class LatticePlanner:
             states = np.union1d(states, np.flatnonzero(past_stops(self.centres, self.motions[action], stop[None])))
         changed = False
         for s in states.tolist():
-            if self.successor[s, action] != s:
-                self._blocked[(s, action)] = (int(self.successor[s, action]), self._actions)
-                self.successor[s, action] = s
+            if self.successor[s, action] != s or self.short_mm[s, action] > 0.0:
+                self._blocked[(s, action)] = (int(self.successor[s, action]), float(self.short_mm[s, action]),
+                                              self._actions)
+                self.successor[s, action], self.short_mm[s, action] = s, 0.0
                 changed = True
         if changed:
             self.solve()
@@ -280,8 +335,8 @@ class LatticePlanner:
         self._actions += 1
         if not self.reopen_after:
             return
-        due = [key for key, (_, when) in self._blocked.items() if self._actions - when > self.reopen_after]
+        due = [key for key, (_, _, when) in self._blocked.items() if self._actions - when > self.reopen_after]
         for state, action in due:
-            self.successor[state, action] = self._blocked.pop((state, action))[0]
+            self.successor[state, action], self.short_mm[state, action], _ = self._blocked.pop((state, action))
         if due:
             self.solve()
