@@ -290,12 +290,9 @@ class LatticePlanner:
         return np.where(self.selectable[None, :], q, -np.inf)
 
     def shortened(self, state: int, action: int) -> float | None:
-        """How far [mm] to drive for ``action`` from lattice ``state`` when its plan is the
-        last drive shortened to end on a goal (None: the whole step)."""
-        if state < 0 or self.short_mm[state, action] <= 0.0:
-            return None
-        whole = self.values[self.successor[state, action]]
-        return float(self.short_mm[state, action]) if self.goal_value > whole else None
+        """How far [mm] to drive for ``action`` from lattice ``state`` when it ends on a goal
+        only shortened (None: the whole step); nothing the whole step leads to is worth more."""
+        return float(self.short_mm[state, action]) if state >= 0 and self.short_mm[state, action] > 0.0 else None
 
     def belief_q(self, poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """(A,) action values over a belief (particle poses and weights), each
