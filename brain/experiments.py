@@ -16,6 +16,7 @@ holds the whole run (``run_experiment``) and re-exports the pieces' names.
 
 from __future__ import annotations
 
+import shutil
 import sys
 import time
 from contextlib import nullcontext
@@ -32,6 +33,7 @@ from brain.navigation_run import (AT_GOAL_DEG, AT_GOAL_MM, OracleNavigator, RunR
 from brain.session import RobotSession
 from brain.ground_truth import true_pose_at, write_ground_truth
 from brain.training import train
+from memory.dataset import DatasetError
 
 __all__ = ["AT_GOAL_DEG", "AT_GOAL_MM", "METHOD_LABELS", "ExperimentConsole", "OracleNavigator", "RunResult",
            "TrackedNavigator", "method_totals", "missing_pose_map", "navigate_once", "pose_error", "results_table",
@@ -94,6 +96,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     began = time.perf_counter()
     if dataset is None:
         dataset = out / "dataset"
+        _start_afresh(dataset, console)
         with RobotSession(config) as session:
             with console.progress(f"training ({config.training.explore})", steps) as advance:
                 train(session, steps, dataset, advance)
@@ -139,6 +142,19 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     return _navigate(config, out, steps, runs, methods, test_world, clusters, method, seed, goal_tolerance,
                      pose_options, model_folder, timings, (model, map_report, w2m), {"dataset": str(dataset)}, console,
                      workers)
+
+
+def _start_afresh(dataset: Path, console) -> None:
+    """A new training run records into an empty dataset: appended to an earlier run's (a recorder appends,
+    so that days merge), the same seed printed another table (a second ``scripts/demo`` trained on 5274
+    pictures). Only a simulated run's dataset (its truth.csv beside) is replaced; any other stops the run."""
+    if not dataset.is_dir() or not any(dataset.iterdir()):
+        return
+    if not (dataset / "truth.csv").is_file():
+        raise DatasetError(f"{dataset} holds a dataset the simulator did not record (no truth.csv): pass "
+                           f"--dataset {dataset} to navigate on it, or --out another folder")
+    shutil.rmtree(dataset)
+    console.note(f"{dataset}: an earlier simulated run's dataset, replaced (--dataset reuses one instead)")
 
 
 def _load_built(folder: Path, methods: list[str], console: ExperimentConsole):

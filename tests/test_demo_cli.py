@@ -95,6 +95,24 @@ def test_benchmark_navigation_end_to_end(tmp_path):
     assert "the oracle row needs the simulator's truth" in str(blind.exception)
     assert not (tmp_path / "blind" / "results.json").exists()
 
+    # training again into the same folder starts an empty dataset, so the same seed prints the same table
+    # (a recorder appends: a second demo once trained on twice the pictures); one the simulator did not
+    # record (no truth.csv beside) is never deleted
+    rows = (out / "dataset" / "log.csv").read_text().count("\n")
+    again_args = ["navigation", "--config", str(config), "--steps", "60", "--runs", "1", "--out", str(out),
+                  "--method", "kmeans", "--planner", "random", "--workers", "1"]
+    kept = CliRunner().invoke(benchmark, again_args)
+    assert type(kept.exception).__name__ == "DatasetError" and "did not record" in str(kept.exception)
+    assert str(out / "dataset") in str(kept.exception)
+    assert (out / "dataset" / "log.csv").read_text().count("\n") == rows
+    (tmp_path / "truth.csv").rename(out / "dataset" / "truth.csv")
+    anew = CliRunner().invoke(benchmark, again_args, catch_exceptions=False)
+    assert anew.exit_code == 0, anew.output
+    assert "an earlier simulated run's dataset, replaced" in anew.output
+    assert (out / "dataset" / "log.csv").read_text().count("\n") == rows
+    replayed = json.loads((out / "results.json").read_text())["runs"]
+    assert runs_of(replayed, "random") == runs_of(runs, "random")
+
 
 def test_map_options_are_read_as_their_settings_types():
     from brain.commands.demo import _map_options
