@@ -3,6 +3,7 @@
 the fake Pioneer's bytes is covered by the end-to-end tests."""
 
 import threading
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -56,6 +57,25 @@ class ScriptedBody:
     def stop(self, emergency=False):
         if self.action is not None and self.action[4] is None:
             self.action[4] = self._fraction()
+
+
+class ScriptedNavigator:
+    """A navigator double: never at the goal, it asks for ``choices`` in turn (the last one
+    again once they run out) and writes down every report."""
+
+    at_goal = False
+
+    def __init__(self, *choices):
+        self.choices, self.reports = list(choices), []
+
+    def observe(self, image, odom_pose=None):
+        return None
+
+    def next_action(self):
+        return self.choices[min(len(self.reports), len(self.choices) - 1)]
+
+    def report(self, action, outcome, distance_mm=None):
+        self.reports.append((action, outcome, distance_mm))
 
 
 STOP_CAMERAS = threading.Event()
@@ -112,30 +132,23 @@ def test_training_records_a_picture_before_every_action(tmp_path):
         assert result.started_s >= previous.ended_s
 
 
-def test_obstacle_avoidance_overrides_navigation(tmp_path):
+@contextmanager
+def navigating(navigator, max_actions):
+    """(memory, brain, body, the NavigateToGoal behaviour) in testing mode, a camera on the clock."""
     clock = VirtualClock()
     memory = Memory(clock)
-
-    class AlwaysForward:
-        at_goal = False
-        reports = []
-
-        def observe(self, image, odom_pose=None):
-            return None
-
-        def next_action(self):
-            return "move"
-
-        def report(self, action, outcome, distance_mm=None):
-            self.reports.append((action, outcome, distance_mm))
-
-    navigator = AlwaysForward()
     with clock.participant():
         clock.start_thread(camera_frames(clock, memory), "camera")
-        brain, body, avoid = make_brain(clock, memory)
-        navigate = NavigateToGoal(memory, clock, navigator, ActionSet.thesis(), max_actions=3,
+        brain, body, _ = make_brain(clock, memory)
+        navigate = NavigateToGoal(memory, clock, navigator, ActionSet.thesis(), max_actions=max_actions,
                                   max_time_s=500.0, timeout_s=10.0)
         brain.set_mode("testing", [navigate])
+        yield memory, brain, body, navigate
+
+
+def test_obstacle_avoidance_overrides_navigation(tmp_path):
+    navigator = ScriptedNavigator("move")
+    with navigating(navigator, max_actions=3) as (memory, brain, body, _):
         # a wall appears 200 mm ahead a moment into the first move
         brain.run(max_cycles=5)
         memory.put(names.ROBOT_SONAR, {i: 200.0 for i in range(8)})
@@ -148,61 +161,19 @@ def test_obstacle_avoidance_overrides_navigation(tmp_path):
 
 
 def test_navigation_drives_a_shortened_step_and_a_squared_turn_as_the_navigator_asks():
-    clock = VirtualClock()
-    memory = Memory(clock)
-
     class Choice:
         def __init__(self, name, rotation_deg=None, distance_mm=None):
             self.name, self.rotation_deg, self.distance_mm = name, rotation_deg, distance_mm
 
-    class LastStep:
-        at_goal = False
-        reports = []
-        choices = [Choice("left", rotation_deg=80.0), Choice("move", distance_mm=200.0), Choice("move")]
-
-        def observe(self, image, odom_pose=None):
-            return None
-
-        def next_action(self):
-            return self.choices[len(self.reports)]
-
-        def report(self, action, outcome, distance_mm=None):
-            self.reports.append((action, outcome, distance_mm))
-
-    navigator = LastStep()
-    with clock.participant():
-        clock.start_thread(camera_frames(clock, memory), "camera")
-        brain, body, _ = make_brain(clock, memory)
-        navigate = NavigateToGoal(memory, clock, navigator, ActionSet.thesis(), max_actions=3,
-                                  max_time_s=500.0, timeout_s=10.0)
-        brain.set_mode("testing", [navigate])
+    navigator = ScriptedNavigator(Choice("left", rotation_deg=80.0), Choice("move", distance_mm=200.0), Choice("move"))
+    with navigating(navigator, max_actions=3) as (_, brain, body, _):
         brain.run(until=brain.mode_finished, max_cycles=10_000)
     assert body.started == [(0.0, 80.0), (200.0, 0.0), (500.0, 0.0)]
     assert [(a, round(d)) for a, _, d in navigator.reports] == [("left", 0), ("move", 200), ("move", 500)]
 
 
 def test_navigation_gives_up_after_max_actions():
-    clock = VirtualClock()
-    memory = Memory(clock)
-
-    class NeverThere:
-        at_goal = False
-
-        def observe(self, image, odom_pose=None):
-            return None
-
-        def next_action(self):
-            return "left"
-
-        def report(self, action, outcome, distance_mm=None):
-            pass
-
-    with clock.participant():
-        clock.start_thread(camera_frames(clock, memory), "camera")
-        brain, body, _ = make_brain(clock, memory)
-        navigate = NavigateToGoal(memory, clock, NeverThere(), ActionSet.thesis(), max_actions=4,
-                                  max_time_s=500.0, timeout_s=10.0)
-        brain.set_mode("testing", [navigate])
+    with navigating(ScriptedNavigator("left"), max_actions=4) as (_, brain, body, navigate):
         brain.run(until=brain.mode_finished, max_cycles=10_000)
     assert navigate.status is Status.FAILURE and "4 actions" in navigate.reason
     assert len(body.started) == 4
