@@ -319,7 +319,7 @@ class PoseNavigator:
         blocked = str(outcome) in BLOCKED_OUTCOMES
         index = self._reported = names.index(action) if action in names else None
         motion = None if index is None else self.model.motions[index]
-        if motion is not None and index == self._forward and self._short_mm:  # a shortened drive went so far
+        if motion is not None and self._short_mm:  # the last choice, a drive shortened: it went so far
             motion = motion * self._short_mm / math.hypot(motion[0], motion[1])
         self.localizer.moved(motion, blocked)
         self._short_mm, self.last_outcome = None, str(outcome)

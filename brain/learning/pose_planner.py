@@ -190,8 +190,9 @@ class LatticePlanner:
             self.gain[past_stops(self.centres, self.motions[a], stops), a] = self.discount ** (1.0 + float(stop_cost))
         self.values = np.zeros(self.n_states)
         self._goals = np.zeros(0, dtype=np.int64)
-        self.short_drives = bool(short_drives)
         self.short_mm = np.zeros(self.successor.shape)  # (state, action): a drive this long ends on a goal (0: none)
+        self._short_ends = {int(a): ends for a in np.flatnonzero(self.selectable)  # none without ``short_drives``
+                            if short_drives and (ends := self._ends_short_of(a)) is not None}
         self.reopen_after = int(reopen_after)  # actions a blocked way stays blocked (0: for good)
         self._blocked: dict[tuple[int, int], tuple[int, float, int]] = {}  # (state, action): (successor, short, when)
         self._actions = 0
@@ -231,13 +232,32 @@ class LatticePlanner:
     def aim_at(self, goals: np.ndarray) -> np.ndarray:
         """These lattice states as the goal states; solves the plan."""
         self._goals = np.asarray(goals, dtype=np.int64)
-        self.short_mm = self._short_drives_to(self._goals) if self.short_drives else np.zeros(self.successor.shape)
+        self.short_mm = self._short_drives_to(self._goals)
         for (state, action), (successor, _, when) in self._blocked.items():  # still blocked: short drives too
             self._blocked[(state, action)] = (successor, float(self.short_mm[state, action]), when)
             self.short_mm[state, action] = 0.0
         self.values = np.zeros(self.n_states)
         self.solve()
         return self._goals
+
+    def _ends_short_of(self, action: int) -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] | None:
+        """Where a forward drive ends from every lattice pose, whole cells along and short of its whole
+        step: per cell (length [mm], the ends (N, 3), their lattice states (N,), whether the way there is
+        free (N,)); None for an action that is no drive ahead. The lattice alone decides it: found once."""
+        motion = self.motions[action]
+        length = math.hypot(motion[0], motion[1])
+        cells = int(length / self.free.cell_mm + 1e-6)
+        if motion[0] <= 0.0 or abs(motion[2]) > math.radians(10.0) or cells < 2:
+            return None
+        short_of = []
+        free = np.ones(self.n_states, dtype=bool)
+        for k in range(1, cells):
+            for half in (k - 0.5, k):
+                step = motion * np.array([half / cells, half / cells, 0.0])
+                free &= self.free.is_free(compose(self.centres, np.broadcast_to(step, self.centres.shape)))
+            end = compose(self.centres, np.broadcast_to(motion * [k / cells, k / cells, 0.0], self.centres.shape))
+            short_of.append((k / cells * length, end, self.states_of(end), free.copy()))
+        return short_of
 
     def _short_drives_to(self, goals: np.ndarray) -> np.ndarray:
         """(state, action) [mm]: how far a forward drive goes, whole cells along and short of its
@@ -246,22 +266,12 @@ class LatticePlanner:
         is_goal = np.zeros(self.n_states, dtype=bool)
         is_goal[goals] = True
         centre = self.centres[goals, :2].mean(axis=0)
-        for a in np.flatnonzero(self.selectable):
-            motion = self.motions[a]
-            cells = int(math.hypot(motion[0], motion[1]) / self.free.cell_mm + 1e-6)
-            if motion[0] <= 0.0 or abs(motion[2]) > math.radians(10.0) or cells < 2:
-                continue
-            free = np.ones(self.n_states, dtype=bool)
+        for a, short_of in self._short_ends.items():
             nearest = np.full(self.n_states, np.inf)
-            for k in range(1, cells):
-                for half in (k - 0.5, k):
-                    step = motion * np.array([half / cells, half / cells, 0.0])
-                    free &= self.free.is_free(compose(self.centres, np.broadcast_to(step, self.centres.shape)))
-                ends = compose(self.centres, np.broadcast_to(motion * [k / cells, k / cells, 0.0], self.centres.shape))
-                target = self.states_of(ends)
-                off = np.hypot(ends[:, 0] - centre[0], ends[:, 1] - centre[1])
+            for length, end, target, free in short_of:
+                off = np.hypot(end[:, 0] - centre[0], end[:, 1] - centre[1])
                 better = free & (target >= 0) & is_goal[np.maximum(target, 0)] & (off < nearest)
-                short[better, a] = k / cells * math.hypot(motion[0], motion[1])
+                short[better, a] = length
                 nearest[better] = off[better]
             short[is_goal | is_goal[self.successor[:, a]], a] = 0.0  # already there, or the whole step gets there
         return short
