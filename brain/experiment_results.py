@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict
+from dataclasses import fields
 from pathlib import Path
 
 import cv2
@@ -101,12 +101,14 @@ def write_trails(results: list[RunResult], world, folder: Path) -> list[Path]:
 
 
 def write_results_json(results: list[RunResult], path: Path, extra: dict | None = None) -> None:
+    """Every run's numbers; of its trail (the truth at every 10 ms physics step) only
+    where it stopped. The beliefs are drawn in the trail pictures; the JSON keeps
+    belief_error_mm. Read field by field, not by ``dataclasses.asdict``, which
+    deep-copies every trail first (seconds for a demo's 80 runs)."""
     rows = []
     for r in results:
-        row = asdict(r)
-        trail = row.pop("trail")
-        row.pop("beliefs")  # drawn in the trail picture; the JSON keeps belief_error_mm
-        row["final_pose"] = list(trail[-1]) if trail else None  # the truth where it stopped (x_mm, y_mm, theta_deg)
+        row = {f.name: getattr(r, f.name) for f in fields(r) if f.name not in ("trail", "beliefs")}
+        row["final_pose"] = list(r.trail[-1]) if r.trail else None  # the truth where it stopped (x_mm, y_mm, theta_deg)
         row["success"] = r.success
         rows.append(row)
     path.write_text(json.dumps({"runs": rows, **(extra or {})}, indent=2))

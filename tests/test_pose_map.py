@@ -340,3 +340,22 @@ def test_a_belief_a_look_alike_pulled_to_the_goal_does_not_stop_the_robot():
         navigator._estimate = PoseEstimate(tuple(here), 1.0, int(navigator.planner_model.states_of(here[None])[0]), 0.0)
         assert navigator.filter.mass_near(goal, *navigator.arrive) >= navigator.arrive_confidence
         assert navigator.at_goal is (len(poses) == len(spread))
+
+
+def test_a_homing_move_ends_at_the_goal_discs_centre_not_a_step_past_it():
+    """Arrived by the belief, the goal picture magnified (it was taken ahead): the robot moves on. From
+    250 mm behind the goal place the whole step ended 250 mm past it (traced on the default arena: then
+    turns to and fro at the disc's edge); the drive ends at the disc's centre instead."""
+    model, _, _ = _model([wander(800, seed=9)], Appearance(seed=1))
+    navigator = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0)
+    planner = navigator.planner_model
+    goal = np.array([2050.0, 2050.0, 0.0])  # a lattice cell's centre, facing along an axis
+    navigator.set_goal_pose(goal)
+    behind = goal - [250.0, 0.0, 0.0]
+    assert planner.free.is_free(np.array([behind, goal, goal + [250.0, 0.0, 0.0]])).all()
+    navigator.observe_true_pose(behind)
+    navigator._homing = True
+    choice = navigator.next_action()
+    assert choice.name == model.actions[navigator._forward] == "move"
+    assert choice.distance_mm == pytest.approx(200.0) or choice.distance_mm == pytest.approx(300.0)
+    assert planner.shortened(int(planner.states_of(goal[None])[0]), navigator._forward) is None  # there: no nearer end

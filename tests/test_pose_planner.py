@@ -124,6 +124,26 @@ def test_the_last_drive_shortened_reaches_a_goal_the_whole_steps_miss():
     assert short.q(np.array([corner]))[0, move] == pytest.approx(95.0)
 
 
+def test_a_robot_at_the_discs_edge_drives_to_its_centre_not_across():
+    """A robot standing in the goal disc near its edge that has not stopped (the belief half in
+    the disc) drives on to the centre, where the stop is surest, not to where it went before: the
+    opposite edge, one whole step away (the disc is 550 mm across), and back. So does a drive from
+    outside that the whole step takes to the disc's far edge."""
+    planner = _room_planner(True)
+    planner.set_goal(np.array([1500.0, 1500.0, NORTH]), 275.0, math.radians(40.0))
+    move = ACTIONS.index("move")
+    edge = int(planner.states_of(np.array([[1450.0, 1250.0, NORTH]]))[0])  # 255 mm south of the goal
+    across = int(planner.successor[edge, move])  # the whole step: 255 mm north of it
+    assert edge in planner._goals and across in planner._goals
+    assert planner.shortened(edge, move) == pytest.approx(200.0)  # to (1450, 1450), 71 mm from the goal
+    assert int(np.argmax(planner.q(np.array([edge]))[0])) == move
+    centre = int(planner.states_of(np.array([[1450.0, 1450.0, NORTH]]))[0])
+    assert planner.shortened(centre, move) is None  # every end lies farther from the goal
+    outside = int(planner.states_of(np.array([[1450.0, 1150.0, NORTH]]))[0])  # its whole step ends 255 mm past
+    assert outside not in planner._goals and planner.successor[outside, move] in planner._goals
+    assert planner.shortened(outside, move) == pytest.approx(300.0)
+
+
 def test_a_bump_blocks_the_shortened_drive_until_the_way_reopens():
     planner = _room_planner(True, reopen_after=2)
     planner.set_goal(np.array([1500.0, 1500.0, NORTH]), 275.0, math.radians(40.0))

@@ -105,7 +105,6 @@ class LocalFeatures:
         self.ratio = float(ratio)
         self.pixel_error = float(pixel_error)
         self._orb = cv2.ORB_create(self.keypoints)
-        self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
         self._last: tuple[np.ndarray, Keypoints] | None = None  # the last picture described (a copy) and its keypoints
 
     def describe(self, image: np.ndarray) -> Keypoints:
@@ -153,13 +152,15 @@ class LocalFeatures:
         """The positions in ``a`` and in ``b`` of the keypoint matches one homography explains, and it."""
         if len(a) < self.least_matches or len(b) < 2:
             return None
-        pairs = self._matcher.knnMatch(a.descriptors, b.descriptors, k=2)
-        good = [best for best, second in (p for p in pairs if len(p) == 2)
-                if best.distance < self.ratio * second.distance]
+        # What BFMatcher.knnMatch(k=2) computes (it calls batchDistance), as arrays instead
+        # of a DMatch object per keypoint: those cost more than the matching.
+        distances, nearest = cv2.batchDistance(a.descriptors, b.descriptors, cv2.CV_32S,
+                                               normType=cv2.NORM_HAMMING, K=2)
+        good = np.flatnonzero(distances[:, 0] < self.ratio * distances[:, 1])
         if len(good) < self.least_matches:
             return None
-        source = a.points[[m.queryIdx for m in good]]
-        target = b.points[[m.trainIdx for m in good]]
+        source = a.points[good]
+        target = b.points[nearest[good, 0]]
         homography, mask = cv2.findHomography(source, target, cv2.USAC_DEFAULT, self.pixel_error)
         if homography is None or mask is None:
             return None

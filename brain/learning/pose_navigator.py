@@ -300,12 +300,12 @@ class PoseNavigator:
             raise LearningError("observe a picture before asking for an action")
         q_row = self._belief_q_row()
         state, confidence = self._estimate.state, self._estimate.confidence
-        if self._homing:
+        if self._homing:  # on towards the goal picture's spot: to the goal disc's centre if that lies ahead
             self._homed += 1
-            return PoseChoice(self.model.actions[self._forward], state, confidence, True)
+            self._short_mm = self.planner_model.shortened(state, self._forward)
+            return PoseChoice(self.model.actions[self._forward], state, confidence, True, None, self._short_mm)
         if self.planner != "random" and np.isfinite(q_row).any():
-            pick = choose_action(q_row, self.epsilon, self.rng)
-            index, greedy = pick.index, pick.greedy
+            index, greedy = (pick := choose_action(q_row, self.epsilon, self.rng)).index, pick.greedy
         else:
             index, greedy = int(self.rng.choice(np.flatnonzero(self._selectable))), False
         self._short_mm = self.planner_model.shortened(state, index) if greedy else None

@@ -43,6 +43,15 @@ early, whole cells along, where it ends on a goal pose: the robot drives that fa
 instead of the whole step, as a turn squared to the axes turns less. Every repeat
 then has a way into the disc along the goal's axis (the disc is more than a step
 wide), and the stop stays as precise as the disc.
+
+A drive that ends in the disc ends where it comes nearest the disc's centre: a
+drive from a goal state too, when it passes nearer the centre than where it starts.
+The stop needs most of the belief within the disc, so a robot standing near its
+edge, the belief's mass half in, did not stop, and every way on led out of the
+disc and back: turns to and fro, or whole steps from one edge to the other (the
+disc is 550 mm across, more than a step). Traced on the default arena's scenario 1
+from start b: 81 of the pose map's 123 actions came after it first stood in the
+disc. The plan's values stay as they were (every goal state worth the same).
 """
 
 from __future__ import annotations
@@ -261,11 +270,14 @@ class LatticePlanner:
 
     def _short_drives_to(self, goals: np.ndarray) -> np.ndarray:
         """(state, action) [mm]: how far a forward drive goes, whole cells along and short of its
-        whole step, to end on a goal state, the end nearest the goals' centre (0: it does not)."""
+        whole step, to end on a goal state, the end nearest the goals' centre; 0 where it does not,
+        or does not end half a cell nearer the centre than the whole step's end or the start, when
+        either is a goal state."""
         short = np.zeros(self.successor.shape)
         is_goal = np.zeros(self.n_states, dtype=bool)
         is_goal[goals] = True
         centre = self.centres[goals, :2].mean(axis=0)
+        goal_off = np.where(is_goal, np.hypot(self.centres[:, 0] - centre[0], self.centres[:, 1] - centre[1]), np.inf)
         for a, short_of in self._short_ends.items():
             nearest = np.full(self.n_states, np.inf)
             for length, end, target, free in short_of:
@@ -273,7 +285,8 @@ class LatticePlanner:
                 better = free & (target >= 0) & is_goal[np.maximum(target, 0)] & (off < nearest)
                 short[better, a] = length
                 nearest[better] = off[better]
-            short[is_goal | is_goal[self.successor[:, a]], a] = 0.0  # already there, or the whole step gets there
+            beaten = nearest > np.minimum(goal_off, goal_off[self.successor[:, a]]) - 0.5 * self.free.cell_mm
+            short[beaten, a] = 0.0
         return short
 
     def solve(self, max_sweeps: int = 10_000, threshold: float = 1e-6) -> int:
