@@ -359,3 +359,19 @@ def test_a_homing_move_ends_at_the_goal_discs_centre_not_a_step_past_it():
     assert choice.name == model.actions[navigator._forward] == "move"
     assert choice.distance_mm == pytest.approx(200.0) or choice.distance_mm == pytest.approx(300.0)
     assert planner.shortened(int(planner.states_of(goal[None])[0]), navigator._forward) is None  # there: no nearer end
+
+
+def test_on_a_tie_between_driving_on_and_turning_the_robot_drives_on():
+    """Routes of one length tie (north then east, or east then north); a turn taken on a tie
+    commits to a route the next picture's belief, a cell over, may value a step worse, and the
+    robot turned back (traced on the default arena: scenario 1 from start a, median actions 21 -> 13
+    on the same day with this rule)."""
+    model, _, _ = _model([wander(800, seed=9)], Appearance(seed=1))
+    picks = set()
+    for seed in range(8):
+        navigator = PoseNavigator(model, rng=np.random.default_rng(seed), epsilon=0.0)
+        navigator.set_goal_pose(model.poses[400])
+        navigator.observe_true_pose(np.array([1000.0, 1000.0, 0.0]))
+        navigator._belief_q_row = lambda: np.full(len(ACTIONS), 50.0)  # move, left and right alike
+        picks.add(navigator.next_action().name)
+    assert picks == {"move"}

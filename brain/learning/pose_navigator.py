@@ -127,8 +127,7 @@ class PoseNavigator:
         self._refuted = False  # the keypoints refuted a stop
         self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness,
                                        bool(search_by_compass), localize_sigma, compass_rows, localize_rows,
-                                       verify_goal, keypoint_compass, keypoint_share, self.place_sigma,
-                                       triangulate)
+                                       verify_goal, keypoint_compass, keypoint_share, self.place_sigma, triangulate)
         homing = KeypointHoming(float(home_depth_mm), float(home_scale), math.radians(home_turn_deg))
         self.goal_keypoints = GoalKeypoints(self.pictures, model.appearance.hfov_deg, verify_stop_mm,
                                             keypoint_arrive_mm, keypoint_home, homing, bool(home_camera_turn),
@@ -306,6 +305,8 @@ class PoseNavigator:
             return PoseChoice(self.model.actions[self._forward], state, confidence, True, None, self._short_mm)
         if self.planner != "random" and np.isfinite(q_row).any():
             index, greedy = (pick := choose_action(q_row, self.epsilon, self.rng)).index, pick.greedy
+            if greedy and self._forward is not None and q_row[self._forward] == q_row[index]:
+                index = self._forward  # a tie: drive on (a turn commits to a route the next belief may undo)
         else:
             index, greedy = int(self.rng.choice(np.flatnonzero(self._selectable))), False
         self._short_mm = self.planner_model.shortened(state, index) if greedy else None
@@ -315,8 +316,7 @@ class PoseNavigator:
         """What was done since the last picture, how it ended and how far it drove (``distance_mm``, odometry)."""
         if self._estimate is None:
             raise LearningError("observe a picture before reporting an action")
-        names = self.model.actions
-        blocked = str(outcome) in BLOCKED_OUTCOMES
+        names, blocked = self.model.actions, str(outcome) in BLOCKED_OUTCOMES
         index = self._reported = names.index(action) if action in names else None
         motion = None if index is None else self.model.motions[index]
         if motion is not None and self._short_mm:  # the last choice, a drive shortened: it went so far
