@@ -1,6 +1,7 @@
 """The pose map on a synthetic world (tests/synthetic_rooms.py): appearances are
 smooth functions of the true pose, so every figure can be checked against truth."""
 
+import functools
 import math
 
 import numpy as np
@@ -107,6 +108,12 @@ def _model(walks, appearance):
     return model, result, truth
 
 
+@functools.lru_cache(maxsize=None)
+def _wander_model() -> PoseModel:
+    """The 800-step wander's model that the navigator tests below share (they only read it)."""
+    return _model([wander(800, seed=9)], Appearance(seed=1))[0]
+
+
 class _SyntheticRobot:
     """Drives a synthetic robot for the navigator: true pose, odometry, pictures."""
 
@@ -165,8 +172,7 @@ def test_the_navigator_reaches_a_goal_by_ground_truth_from_several_starts():
 
 
 def test_a_bump_blocks_that_action_in_the_plan_at_once():
-    appearance = Appearance(seed=1)
-    model, _, _ = _model([wander(800, seed=9)], appearance)
+    model = _wander_model()
     navigator = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0)
     navigator.set_goal_pose(model.poses[400])
     navigator.observe_features(model.appearances[10])
@@ -182,8 +188,7 @@ def test_a_bump_blocks_that_action_in_the_plan_at_once():
 def test_a_bump_blocks_the_drive_from_where_the_back_off_lands(block_around):
     """Someone stepped in front at once (0 mm driven, by odometry) and the robot backed off 300 mm: from
     there the same drive meets them too, so it is blocked as well (``block_around``); else it is tried."""
-    appearance = Appearance(seed=1)
-    model, _, _ = _model([wander(800, seed=9)], appearance)
+    model = _wander_model()
     navigator = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0, block_around=block_around)
     navigator.set_goal_pose(model.poses[400])
     planner, move = navigator.planner_model, ACTIONS.index("move")
@@ -201,8 +206,7 @@ def test_a_bump_blocks_the_drive_from_where_the_back_off_lands(block_around):
 def test_a_blocked_way_opens_again_after_reopen_after_actions(reopen_after):
     """Someone walking by blocks a way for a moment: with ``reopen_after`` the plan
     tries it again that many actions later; with 0 it stays blocked."""
-    appearance = Appearance(seed=1)
-    model, _, _ = _model([wander(800, seed=9)], appearance)
+    model = _wander_model()
     navigator = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0, reopen_after=reopen_after)
     navigator.set_goal_pose(model.poses[400])
     navigator.observe_features(model.appearances[10])
@@ -281,8 +285,7 @@ def test_a_loop_closed_after_the_odometry_drifted_past_the_gate_bends_the_path_s
 def test_the_belief_action_values_weigh_each_particles_plan_by_its_weight():
     """QMDP: with the belief split over two lattice poses, every action's value
     is the weighed mean of theirs; particles outside free space count for nothing."""
-    appearance = Appearance(seed=1)
-    model, _, _ = _model([wander(800, seed=9)], appearance)
+    model = _wander_model()
     navigator = PoseNavigator(model, rng=np.random.default_rng(0), qmdp=True)
     navigator.set_goal_pose(model.poses[400])
     planner = navigator.planner_model
@@ -298,8 +301,7 @@ def test_the_belief_action_values_weigh_each_particles_plan_by_its_weight():
 
 
 def test_a_turn_ends_on_the_lattice_axes_by_the_believed_heading():
-    appearance = Appearance(seed=1)
-    model, _, _ = _model([wander(800, seed=9)], appearance)
+    model = _wander_model()
     left, right, move = (ACTIONS.index(a) for a in ("left", "right", "move"))
     navigator = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0)
     navigator.set_goal_pose(model.poses[400])
@@ -327,7 +329,7 @@ def test_a_belief_a_look_alike_pulled_to_the_goal_does_not_stop_the_robot():
     the goal, and the robot goes on; once the estimate is there too, it stops."""
     from brain.learning.pose_belief import PoseEstimate
 
-    model, _, _ = _model([wander(800, seed=9)], Appearance(seed=1))
+    model = _wander_model()
     navigator = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0)
     goal = model.poses[400]
     navigator.set_goal_pose(goal)
@@ -346,7 +348,7 @@ def test_a_homing_move_ends_at_the_goal_discs_centre_not_a_step_past_it():
     """Arrived by the belief, the goal picture magnified (it was taken ahead): the robot moves on. From
     250 mm behind the goal place the whole step ended 250 mm past it (traced on the default arena: then
     turns to and fro at the disc's edge); the drive ends at the disc's centre instead."""
-    model, _, _ = _model([wander(800, seed=9)], Appearance(seed=1))
+    model = _wander_model()
     navigator = PoseNavigator(model, rng=np.random.default_rng(0), epsilon=0.0)
     planner = navigator.planner_model
     goal = np.array([2050.0, 2050.0, 0.0])  # a lattice cell's centre, facing along an axis
@@ -366,7 +368,7 @@ def test_on_a_tie_between_driving_on_and_turning_the_robot_drives_on():
     commits to a route the next picture's belief, a cell over, may value a step worse, and the
     robot turned back (traced on the default arena: scenario 1 from start a, median actions 21 -> 13
     on the same day with this rule)."""
-    model, _, _ = _model([wander(800, seed=9)], Appearance(seed=1))
+    model = _wander_model()
     picks = set()
     for seed in range(8):
         navigator = PoseNavigator(model, rng=np.random.default_rng(seed), epsilon=0.0)

@@ -153,7 +153,7 @@ class LocalFeatures:
         if len(a) < self.least_matches or len(b) < 2:
             return None
         # What BFMatcher.knnMatch(k=2) computes (it calls batchDistance), as arrays instead
-        # of a DMatch object per keypoint: those cost more than the matching.
+        # of a DMatch object per keypoint, so the ratio test is one array comparison.
         distances, nearest = cv2.batchDistance(a.descriptors, b.descriptors, cv2.CV_32S,
                                                normType=cv2.NORM_HAMMING, K=2)
         good = np.flatnonzero(distances[:, 0] < self.ratio * distances[:, 1])
