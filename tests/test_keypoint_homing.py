@@ -11,6 +11,7 @@ import pytest
 
 from brain.learning.goal_keypoints import GoalKeypoints
 from brain.learning.local_features import LocalFeatures, ViewChange
+from brain.learning.picture_matcher import Verification
 from brain.learning.pose_navigator import PoseNavigator
 from brain.learning.visual_homing import KeypointHoming
 from sim.render import Renderer
@@ -202,3 +203,51 @@ def test_a_stop_beside_the_disc_is_judged_by_the_pictures_keypoints(grid_model, 
     navigator.observe_true_pose(today)
     navigator.observe(_picture((today[0], today[1], math.degrees(today[2])), seed=13))
     assert navigator.at_goal is (stops and keypoint_stop)
+
+
+LONE_GOAL = (2500.0, 2500.0, 45.0)  # facing a corner: no grid picture (axes only) shares 20 keypoints with it
+
+
+def test_a_goal_picture_no_training_picture_verifies_judges_a_stop_by_its_own_keypoints(grid_model):
+    """The goal picture is placed at a look-alike (no training picture faced its way, so none
+    verifies it); a loose goal check would stop there. Its own keypoints refuse that stop and pass
+    a picture of the goal's spot; a verified goal is judged as before."""
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0), goal_match=100.0, strict_goal=100.0,
+                              resetting=0.0)  # any picture alike by PHOG and the strip passes
+    navigator.set_goal_picture(_picture(LONE_GOAL, seed=9))
+    assert navigator.pictures.verification is None and navigator.pictures.unverified
+    placed = navigator.goal_pose.copy()
+    assert math.hypot(placed[0] - LONE_GOAL[0], placed[1] - LONE_GOAL[1]) > 1000.0  # a look-alike's place
+    checks = navigator.goal_keypoints
+    look_alike = _picture((placed[0], placed[1], math.degrees(placed[2])))
+    assert checks.unlike_lone_goal(look_alike)
+    assert not checks.unlike_lone_goal(_picture((2480.0, 2520.0, 50.0)))  # the goal's spot, a little off
+    navigator.observe_true_pose(placed)
+    navigator.observe(look_alike)
+    assert not navigator.at_goal
+    checks.set_goal(_picture(LONE_GOAL, seed=9), alone=False)
+    assert not checks.unlike_lone_goal(look_alike)  # verified: the training pictures judge, as before
+
+
+def test_look_alikes_the_keypoints_cannot_tell_apart_come_next_after_the_verified_place(grid_model):
+    """Training pictures that share nearly as many keypoints with the goal picture as the best,
+    taken elsewhere, are the next goal places (the office's meeting room: 44 and 43 keypoints
+    with pictures 2.5 m apart); a weaker or a nearby one is none."""
+    navigator = PoseNavigator(grid_model, rng=np.random.default_rng(0))
+    pictures, sigma = navigator.pictures, navigator.place_sigma
+    poses = grid_model.poses
+    best = int(np.argmin(np.hypot(poses[:, 0] - 2000.0, poses[:, 1] - 2000.0) + 1000.0 * np.abs(poses[:, 2])))
+    apart_mm = np.hypot(poses[:, 0] - poses[best, 0], poses[:, 1] - poses[best, 1])
+    far = [int(i) for i in np.flatnonzero(apart_mm > 1500.0)[:2]]
+    appearance = grid_model.appearances[best]
+
+    def look_alikes(candidates, inliers):
+        pictures._verified_by = Verification(None, 320, 240, np.array(candidates), np.array(inliers), poses[best])
+        return pictures._look_alikes(appearance, sigma)
+
+    alikes = look_alikes([best, far[0], far[1]], [100, 85, 70])
+    assert len(alikes) == 1 and np.allclose(alikes[0][:2], poses[far[0], :2])  # 70 of 100 is no look-alike
+    assert look_alikes([best, best], [100, 95]) == []  # the same place
+    navigator.set_goal_picture(_picture((3000.0, 1000.0, 90.0), seed=9))
+    alikes = pictures._look_alikes(grid_model.appearance.describe(_picture((3000.0, 1000.0, 90.0), seed=9)), sigma)
+    assert alikes and np.allclose(navigator._hypotheses[1], alikes[0])

@@ -47,13 +47,17 @@ class GoalKeypoints:
         self.homing = homing or KeypointHoming()
         self.camera_turn = bool(camera_turn)
         self._goal = None  # the goal picture's keypoints
+        self._alone = False  # a goal picture no training picture verified
         self._goal_size = (0, 0)  # and its (width, height) [px]
         self._homed = 0
 
-    def set_goal(self, picture: np.ndarray | None) -> None:
+    def set_goal(self, picture: np.ndarray | None, alone: bool = False) -> None:
+        """The goal picture (None: a goal pose); ``alone``: no training picture verified it, though
+        they were compared (``PictureMatcher.unverified``)."""
         self._homed = 0
         self._goal = None
-        if (self.homes or self.sharing) and picture is not None:
+        self._alone = picture is not None and alone and self.pictures.local_features is not None
+        if (self.homes or self.sharing or self._alone) and picture is not None:
             self._goal = self.pictures.local_features.describe(picture)
             self._goal_size = (picture.shape[1], picture.shape[0])
 
@@ -79,6 +83,18 @@ class GoalKeypoints:
             return 0
         features = self.pictures.local_features
         return features.inliers(features.describe(image), self._goal)
+
+    def unlike_lone_goal(self, image: np.ndarray | None) -> bool:
+        """A goal picture no training picture verified (taken where no training robot looked
+        that way) is its own only judge: a picture sharing fewer than ``least_inliers``
+        keypoints with it under one homography is not the goal's, however alike its strip and
+        PHOG. Measured on the office (its 20,000-action dataset, the map from the truth): of
+        fresh pictures within 250 mm and 15 deg of the R2 desk's goal, which no training
+        picture verifies, the fewest shared 20 keypoints with it; at the look-alike R1 desk,
+        where the robot stopped falsely 4 m away, 5."""
+        if not self._alone or image is None:
+            return False
+        return self.shared_with_goal(image) < self.pictures.least_inliers
 
     def places_at_goal(self, goal_pose: np.ndarray, radius_rad: float, verify: bool = False) -> bool:
         """The last picture's keypoints, if ``find`` placed it by them (or, with ``verify``,

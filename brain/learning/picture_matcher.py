@@ -114,6 +114,7 @@ class PictureMatcher:
                              if verify_goal else None)
         self.triangulate = bool(triangulate) and verify_goal
         self.least_inliers = 20  # keypoint matches one homography explains, for a verified goal place
+        self.unverified = False  # ``verified_place`` last compared readable training pictures, and none shared enough
         self.keypoint_compass = float(keypoint_compass) if verify_goal else 0.0
         self.keypoint_share = float(keypoint_share)
         self.place_sigma = np.asarray(place_sigma, dtype=np.float64)  # (mm, rad) for a verified place in ``find``
@@ -181,7 +182,8 @@ class PictureMatcher:
         plain matches, each at least two ``sigma`` (mm, rad) from those before;
         and its best compass distance (None without the compass). Given the
         ``picture`` itself, its verified place (``verified_place``) comes first
-        when it lies farther than that from the first of the others."""
+        when it lies farther than that from the first of the others, and the
+        look-alikes its keypoints cannot tell from it (``_look_alikes``) next."""
         poses, weights, best = self.find(appearance, count=2 * self.matches)
         if best > 4.0:
             raise LearningError(f"the goal picture matches no training picture well (best distance {best:.2f}); "
@@ -194,8 +196,12 @@ class PictureMatcher:
             found[:0] = [[best_matches_place(*poses_w, sigma)], weighted_modes(*poses_w, sigma, count)]
         found.append(weighted_modes(poses, weights, sigma, count))
         verified = None if picture is None else self.verified_place(appearance, picture, sigma)
-        if verified is not None and not poses_near(found[0][0][None], verified, 2 * sigma[0], 2 * sigma[1]).any():
-            found.insert(0, [verified])
+        if verified is not None:
+            alikes = self._look_alikes(appearance, sigma)  # next after the verified place
+            if not poses_near(found[0][0][None], verified, 2 * sigma[0], 2 * sigma[1]).any():
+                found[:0] = [[verified], alikes]
+            else:
+                found.insert(1, alikes)
         first = found[0][0]
         others = []
         for mode in (m for modes in found for m in modes):
@@ -219,6 +225,7 @@ class PictureMatcher:
         order = np.argsort(-inliers, kind="stable")
         inliers, candidates = inliers[order], candidates[order]
         enough = inliers >= self.least_inliers
+        self.unverified = not enough.any() and any(self._keypoints(int(c)) is not None for c in candidates)
         if not enough.any():
             self._verified_by = None
             return None
@@ -227,6 +234,24 @@ class PictureMatcher:
         self._verified_by = Verification(keypoints, picture.shape[1], picture.shape[0], candidates[enough],
                                          inliers[enough], place)
         return place
+
+    def _look_alikes(self, appearance: np.ndarray, sigma: np.ndarray, share: float = 0.8) -> list[np.ndarray]:
+        """The other places where training pictures sharing at least ``share`` of the most keypoints
+        the last verification found were taken, each more than two ``sigma`` from the verified place
+        and from those before, the most shared first: look-alikes the keypoints cannot tell apart.
+        Why: on the office (the map from the truth), the meeting room's goal picture shared 44 and 43
+        keypoints with pictures taken 2.5 m from it, facing 90 deg another way, and 43 with one taken
+        100 mm from it; the robot went to the first, saw there that it was not the goal, and went on to
+        the compass's next places, 8-11 m away."""
+        verification = self._verified_by
+        if verification is None:
+            return []
+        strong = verification.candidates[verification.inliers >= share * verification.inliers[0]]
+        places = [verification.place]
+        for pose in self.turned(appearance, strong):
+            if not poses_near(np.array(places), pose, 2 * sigma[0], 2 * sigma[1]).any():
+                places.append(pose)
+        return places[1:]
 
     def along_view_fix(self, within_rad: float = math.radians(25.0)) -> tuple[float, float] | None:
         """The last searched picture's (view heading [rad], position along it [mm]), if ``find``

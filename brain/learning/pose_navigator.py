@@ -123,8 +123,7 @@ class PoseNavigator:
         self.goal_compass, self.close_compass = float(goal_compass), float(close_compass)
         self.close_arrive_mm, self.home_goal, self.keypoint_stop = float(close_arrive_mm), home_goal, keypoint_stop
         self.home_zoom, self.home_moves, self.strict_goal = float(home_zoom), int(home_moves), float(strict_goal)
-        self._homed, self._homing, self._strict = 0, False, False  # homing moves made, one due; a strict goal
-        self._refuted = False  # the keypoints refuted a stop
+        self._homed, self._homing, self._strict, self._refuted = 0, False, False, False  # homing moves made, one due
         self.pictures = PictureMatcher(model, matches, use_compass, compass_sigma, goal_sharpness,
                                        bool(search_by_compass), localize_sigma, compass_rows, localize_rows,
                                        verify_goal, keypoint_compass, keypoint_share, self.place_sigma, triangulate)
@@ -167,7 +166,7 @@ class PoseNavigator:
         self._hypotheses, best_compass = self.pictures.goal_places(appearance, self.place_sigma,
                                                                    self.goal_hypotheses, picture)
         self._strict = best_compass is not None and best_compass > self.strict_goal
-        self.goal_keypoints.set_goal(picture)
+        self.goal_keypoints.set_goal(picture, alone=picture is not None and self.pictures.unverified)
         verified = self.pictures.verification if picture is not None else None
         self.goal_cells.reference = 0 if verified is None else int(verified.inliers[0])  # the most shared
         homed = self.goal_keypoints.homed_place() if self.home_goal and verified is not None else None
@@ -210,12 +209,13 @@ class PoseNavigator:
             self._aim(self._hypotheses[self._hypothesis])
 
     def _picture_matches_goal(self) -> bool:
-        """The last picture is close to the goal picture, as searched, or as the
-        compass slides it (a view a few degrees off). A goal picture whose best
-        compass match lay farther than ``strict_goal`` (another light, things
-        moved: its place is less sure, and look-alikes pass as searched) is
-        matched by the compass alone, which may also magnify the picture (a
-        step short: ``visual_homing``)."""
+        """The last picture is close to the goal picture, as searched, or as the compass slides it (a view a
+        few degrees off). A goal picture whose best compass match lay farther than ``strict_goal`` (another
+        light, things moved: its place is less sure, and look-alikes pass as searched) is matched by the
+        compass alone, which may also magnify the picture (a step short: ``visual_homing``); one no training
+        picture verified, by its own keypoints first (``GoalKeypoints.unlike_lone_goal``)."""
+        if self.goal_keypoints.unlike_lone_goal(self.pictures.last_picture):
+            return False
         if not self._strict and self.pictures.searched_distance_to_goal() <= self.goal_match:
             return True
         if self.goal_keypoints.places_at_goal(self.goal_pose, self.arrive[1]):
