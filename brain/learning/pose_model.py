@@ -8,6 +8,7 @@ action leads when no odometry comes with it).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -16,6 +17,12 @@ import numpy as np
 from brain.learning.errors import LearningError
 from brain.learning.place_recognition import AppearanceSettings
 from brain.learning.pose_map import MapSettings
+
+
+def drives_ahead(motion: np.ndarray, within_deg: float = 10.0) -> bool:
+    """Whether a typical motion (dx [mm], dy [mm], turn [rad]) drives forward, turning less than
+    ``within_deg``: the navigator's forward action, and the drives the planner may shorten."""
+    return bool(np.all(np.isfinite(motion)) and motion[0] > 0.0 and abs(motion[2]) <= math.radians(within_deg))
 
 
 @dataclass
@@ -61,7 +68,7 @@ class PoseModel:
     def forward_action(self) -> int | None:
         """The selectable action that drives farthest straight ahead (None: none does)."""
         ahead = [(m[0], i) for i, (a, m) in enumerate(zip(self.actions, self.motions))
-                 if a not in self.enforced_actions and np.all(np.isfinite(m)) and m[0] > 0 and abs(m[2]) < 0.17]  # 10 deg
+                 if a not in self.enforced_actions and drives_ahead(m)]
         return max(ahead)[1] if ahead else None
 
     def paths(self) -> tuple[np.ndarray, np.ndarray]:

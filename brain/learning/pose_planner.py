@@ -62,6 +62,7 @@ import numpy as np
 
 from brain.learning.errors import LearningError
 from brain.learning.pose_graph import compose, wrap
+from brain.learning.pose_model import drives_ahead
 
 
 class FreeSpace:
@@ -256,7 +257,7 @@ class LatticePlanner:
         motion = self.motions[action]
         length = math.hypot(motion[0], motion[1])
         cells = int(length / self.free.cell_mm + 1e-6)
-        if motion[0] <= 0.0 or abs(motion[2]) > math.radians(10.0) or cells < 2:
+        if not drives_ahead(motion) or cells < 2:
             return None
         short_of = []
         free = np.ones(self.n_states, dtype=bool)
