@@ -62,3 +62,13 @@ def test_place_days_bins_pictures_by_their_best_compass_distance():
     assert [(b["from"], b["to"], b["pictures"]) for b in bins] == [(0.1, 0.2, 2), (0.6, 0.7, 1)]
     assert bins[0]["first_right"] == 0.5 and bins[0]["weight_right"] == pytest.approx(0.7)
     assert bins[1]["first_right"] == 0.0
+
+
+def test_place_days_sums_up_where_goal_pictures_were_placed():
+    rows = [{"placed": True, "first_right": True, "any_right": True, "unverified": False},
+            {"placed": True, "first_right": False, "any_right": True, "unverified": False},
+            {"placed": True, "first_right": False, "any_right": False, "unverified": True},
+            {"placed": False, "first_right": False, "any_right": False, "unverified": False}]
+    with loaded_script("place_days") as script:
+        summary = script.goal_summary(rows)
+    assert summary == {"placed": 0.75, "first_right": 0.25, "any_right": 0.5, "unverified": 0.25}
