@@ -242,12 +242,13 @@ def test_look_alikes_the_keypoints_cannot_tell_apart_come_next_after_the_verifie
     appearance = grid_model.appearances[best]
 
     def look_alikes(candidates, inliers):
-        pictures._verified_by = Verification(None, 320, 240, np.array(candidates), np.array(inliers), poses[best])
-        return pictures._look_alikes(appearance, sigma)
+        pictures._verified_by = Verification(None, 320, 240, np.array(candidates), np.array(inliers), poses[best],
+                                             pictures.turned(appearance, np.array(candidates)))
+        return pictures._look_alikes(sigma)
 
     alikes = look_alikes([best, far[0], far[1]], [100, 85, 70])
     assert len(alikes) == 1 and np.allclose(alikes[0][:2], poses[far[0], :2])  # 70 of 100 is no look-alike
     assert look_alikes([best, best], [100, 95]) == []  # the same place
     navigator.set_goal_picture(_picture((3000.0, 1000.0, 90.0), seed=9))
-    alikes = pictures._look_alikes(grid_model.appearance.describe(_picture((3000.0, 1000.0, 90.0), seed=9)), sigma)
+    alikes = pictures._look_alikes(sigma)
     assert alikes and np.allclose(navigator._hypotheses[1], alikes[0])

@@ -56,7 +56,7 @@ class GoalKeypoints:
         they were compared (``PictureMatcher.unverified``)."""
         self._homed = 0
         self._goal = None
-        self._alone = picture is not None and alone and self.pictures.local_features is not None
+        self._alone = picture is not None and alone
         if (self.homes or self.sharing or self._alone) and picture is not None:
             self._goal = self.pictures.local_features.describe(picture)
             self._goal_size = (picture.shape[1], picture.shape[0])

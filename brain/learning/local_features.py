@@ -180,6 +180,7 @@ class PictureKeypoints:
     def __init__(self, files: Sequence[str], features: LocalFeatures) -> None:
         self.files = list(files)
         self.features = features
+        self.any_read = False  # some picture's keypoints came from its file (or the process's cache)
 
     def __call__(self, index: int) -> Keypoints | None:
         path = Path(self.files[index])
@@ -193,7 +194,10 @@ class PictureKeypoints:
             if len(self._kept) >= self._most_kept:
                 self._kept.pop(next(iter(self._kept)))
             self._kept[key] = None if image is None else self.features.describe(image)
-        return self._kept[key] if self._kept[key] is not None else self._unreadable(path)
+        if self._kept[key] is None:
+            return self._unreadable(path)
+        self.any_read = True
+        return self._kept[key]
 
     def _unreadable(self, path: Path) -> None:
         if os.fspath(path.parent) not in self._warned:

@@ -30,7 +30,8 @@ from brain.learning.visual_homing import Zoom, zoom_to_goal
 
 class Verification(NamedTuple):
     """How ``PictureMatcher.verified_place`` placed a picture: its keypoints and size [px], the
-    training pictures that share enough keypoints with it (most first), how many each, the place."""
+    training pictures that share enough keypoints with it (most first), how many each, the place,
+    and those pictures' poses turned by the compass (what the place was weighed from)."""
 
     keypoints: Keypoints
     width: int
@@ -38,6 +39,7 @@ class Verification(NamedTuple):
     candidates: np.ndarray
     inliers: np.ndarray
     place: np.ndarray
+    poses: np.ndarray | None = None
 
 
 class PictureMatcher:
@@ -197,7 +199,7 @@ class PictureMatcher:
         found.append(weighted_modes(poses, weights, sigma, count))
         verified = None if picture is None else self.verified_place(appearance, picture, sigma)
         if verified is not None:
-            alikes = self._look_alikes(appearance, sigma)  # next after the verified place
+            alikes = self._look_alikes(sigma)  # next after the verified place
             if not poses_near(found[0][0][None], verified, 2 * sigma[0], 2 * sigma[1]).any():
                 found[:0] = [[verified], alikes]
             else:
@@ -225,17 +227,17 @@ class PictureMatcher:
         order = np.argsort(-inliers, kind="stable")
         inliers, candidates = inliers[order], candidates[order]
         enough = inliers >= self.least_inliers
-        self.unverified = not enough.any() and any(self._keypoints(int(c)) is not None for c in candidates)
+        self.unverified = not enough.any() and self._keypoints.any_read
         if not enough.any():
             self._verified_by = None
             return None
         poses = self.turned(appearance, candidates[enough])
         place = best_matches_place(poses, inliers[enough].astype(np.float64), sigma)
         self._verified_by = Verification(keypoints, picture.shape[1], picture.shape[0], candidates[enough],
-                                         inliers[enough], place)
+                                         inliers[enough], place, poses)
         return place
 
-    def _look_alikes(self, appearance: np.ndarray, sigma: np.ndarray, share: float = 0.8) -> list[np.ndarray]:
+    def _look_alikes(self, sigma: np.ndarray, share: float = 0.8) -> list[np.ndarray]:
         """The other places where training pictures sharing at least ``share`` of the most keypoints
         the last verification found were taken, each more than two ``sigma`` from the verified place
         and from those before, the most shared first: look-alikes the keypoints cannot tell apart.
@@ -246,9 +248,8 @@ class PictureMatcher:
         verification = self._verified_by
         if verification is None:
             return []
-        strong = verification.candidates[verification.inliers >= share * verification.inliers[0]]
         places = [verification.place]
-        for pose in self.turned(appearance, strong):
+        for pose in verification.poses[verification.inliers >= share * verification.inliers[0]]:
             if not poses_near(np.array(places), pose, 2 * sigma[0], 2 * sigma[1]).any():
                 places.append(pose)
         return places[1:]
@@ -259,7 +260,7 @@ class PictureMatcher:
         within ``within_rad`` of its verified place (``along_view``); None when they do not tell."""
         if self._last_verified is None or self._verified_by is None:
             return None
-        keypoints, width, height, candidates, inliers, place = self._verified_by
+        keypoints, width, height, candidates, inliers, place, _ = self._verified_by
         facing = np.abs(wrap(self.model.poses[candidates, 2] - place[2])) < within_rad
         changes = [self._keypoints.view_change(keypoints, int(c), width, height) for c in candidates[facing]]
         known = [k for k, change in enumerate(changes) if change is not None and change.scale > 0]

@@ -166,7 +166,7 @@ class PoseNavigator:
         self._hypotheses, best_compass = self.pictures.goal_places(appearance, self.place_sigma,
                                                                    self.goal_hypotheses, picture)
         self._strict = best_compass is not None and best_compass > self.strict_goal
-        self.goal_keypoints.set_goal(picture, alone=picture is not None and self.pictures.unverified)
+        self.goal_keypoints.set_goal(picture, alone=self.pictures.unverified)
         verified = self.pictures.verification if picture is not None else None
         self.goal_cells.reference = 0 if verified is None else int(verified.inliers[0])  # the most shared
         homed = self.goal_keypoints.homed_place() if self.home_goal and verified is not None else None
