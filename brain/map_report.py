@@ -67,12 +67,16 @@ def describe_pose_map(model, truth=_READ) -> dict:
     provenance = model.provenance
     report = {"pictures": provenance.get("pictures"), "placed": provenance.get("placed"),
               "loop_closures": provenance.get("loop_closures"), "segments": provenance.get("segments"),
+              "loops_closed": provenance.get("loops_closed"), "loops_refused": provenance.get("loops_refused"),
               "map_from": provenance.get("map_from", "pictures")}
     if report["map_from"] == "truth":
         line = f"made from the simulator's truth, not the pictures: {report['placed']} of {report['pictures']} pictures"
     else:
         line = (f"{report['placed']} of {report['pictures']} pictures placed ({report['segments']} odometry "
                 f"segments), {report['loop_closures']} loop closures")
+        if report["loops_closed"] is not None:
+            line += (f" ({report['loops_closed']} loops closed by a vote, {report['loops_refused']} votes refused "
+                     "as farther than the drift allows)")
     truth = map_truth(model) if truth is _READ else truth
     if truth is not None:
         poses, found = truth

@@ -343,6 +343,7 @@ def build_pose_model(datasets: Sequence[Dataset], options: ProcessOptions,
         "pictures": int(len(kept_records)), "placed": int(placed.sum()), "segments": int(segment.max() + 1),
         "without_odometry": int(np.count_nonzero(~moving)),
         "candidate_matches": int(result.candidate_matches), "loop_closures": int(len(closures)),
+        "loops_closed": int(result.loops_closed), "loops_refused": int(result.loops_refused),
         "map_from": "pictures" if map_from is None else "truth",
         "picture_size_px": _picture_size(kept_records[0]),
     }

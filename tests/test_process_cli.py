@@ -111,6 +111,8 @@ def test_a_restart_inside_a_dataset_is_a_boundary_no_transition_crosses(tmp_path
     assert np.array_equal(model.counts.stacked_counts().toarray(), hand_counted(model, (day1, day2)))
     pose_model = load_pose_model(tmp_path / "model")
     assert pose_model.provenance["segments"] == 3  # day1 before and after the restart, day2
+    closed, refused = pose_model.provenance["loops_closed"], pose_model.provenance["loops_refused"]
+    assert f"({closed} loops closed by a vote, {refused} votes refused" in result.output, result.output
 
 
 def test_auto_cluster_count_from_area_and_step(two_days, tmp_path):

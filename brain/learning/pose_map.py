@@ -12,24 +12,19 @@ RatSLAM's experience map and SPTM's graph of observations:
 2. **Place recognition.** Each picture's nearest appearances among all the
    others (``place_recognition``) below ``match_distance`` are candidate "same
    spot" matches.
-3. **Placement.** Segments are placed in windows of ``window`` pictures, longest
-   segment first, whose first picture defines the map's frame. A window either
-   continues its segment's odometry from the window before it, or -- at a
-   segment's start, or after a stretch the map could not place -- is placed by a
-   vote: every match implies a transform from the segment's odometry frame into
-   the map, and the transform most matches agree on (at least ``min_votes``) wins.
-   Matches that agree with the window's pose become loop closures, and the
-   window is relaxed against the fixed poses already placed. Back at a place
-   seen long ago the odometry may have drifted past the gate: a window whose
-   odometry finds fewer than ``min_votes`` matches within it is placed by a
-   vote of at least ``loop_votes`` agreeing matches instead (a loop closed; the
-   global relaxation then bends the path since).
+3. **Placement** (``pose_placement``). Segments are placed in windows of
+   ``window`` pictures, each continuing its odometry or placed by a vote of its
+   matches; back at a place seen long ago a vote closes the loop, if it moves the
+   window no farther than the odometry could have drifted since the last window
+   the map knew (``loop_drift_sigmas``), and the map placed so far is solved
+   again after it.
 4. **Relaxation.** One pose graph of every placed picture (odometry factors,
    Cauchy-robust loop closures). Its first guess is global (``pose_guess``:
    headings from every factor's turn, then positions, each a linear problem,
    false matches weighed out by graduated non-convexity), read against each
    segment's odometry carried rigidly to where the placement put it, its
-   headings walked in picture order and kept by the matches; it is
+   headings walked in picture order and kept by the matches, and over the
+   matches the placement does not refute (``guess_gate_*``); it is
    relaxed on the matches the guess kept, then again after gating every match
    on the relaxed poses (``relax_passes``; the later passes start at an
    optimum and take ``regate_iterations`` steps). The placement alone bends
@@ -43,15 +38,17 @@ Everything is in mm and radians; headings counter-clockwise from +x.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from typing import Callable
 
 import numpy as np
 
 from brain.learning.errors import LearningError
 from brain.learning.place_recognition import AppearanceSettings, compass_pairs, matching_part, nearest
-from brain.learning.pose_graph import GAUSS_NEWTON_STEPS, Factors, compose, inverse, relative, relax, wrap
+from brain.learning.pose_graph import GAUSS_NEWTON_STEPS, Factors, compose, inverse, relative, relax
 from brain.learning.pose_guess import headings_in_order, initial_guess
+from brain.learning.pose_placement import (agreeing, consecutive_rows, odometry_sigmas, place_pictures, same_place,
+                                          same_place_sigma)
 
 Report = Callable[[str], None]
 
@@ -95,6 +92,9 @@ class MapSettings:
     regate_iterations: int = 2  # Gauss-Newton steps of each relaxation after the first (it starts at an optimum)
     loop_votes: int = 6  # agreeing matches that move a window off its drifted odometry (a loop closed)
     global_guess: bool = True  # relax from headings-then-positions over every match (pose_guess), not the placement
+    loop_drift_sigmas: float = 1.0  # a loop's vote may move a window the gate plus this many sds of its drift since its anchor
+    guess_gate_mm: float = 2000.0  # matches farther apart than this on the placement are left out of the map
+    guess_gate_deg: float = 60.0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -139,18 +139,8 @@ class PoseMapResult:
     loop_closures: np.ndarray  # (L, 2) picture pairs kept as inliers
     candidate_matches: int
     iterations: int
-
-
-def odometry_sigmas(steps: np.ndarray, blocked: np.ndarray, settings: MapSettings) -> np.ndarray:
-    """(K, 3) standard deviations of odometry steps (K, 3)."""
-    length = np.hypot(steps[:, 0], steps[:, 1])
-    turn = np.abs(steps[:, 2])
-    xy = settings.odometry_floor_mm + settings.odometry_fraction * length
-    theta = (math.radians(settings.odometry_floor_deg) + settings.odometry_fraction * turn
-             + math.radians(settings.odometry_deg_per_m) * length / 1000.0)
-    sigma = np.stack([xy, xy, theta], axis=1)
-    sigma[blocked] *= settings.blocked_factor
-    return sigma
+    loops_closed: int = 0  # windows a vote moved off their drifted odometry
+    loops_refused: int = 0  # votes that would have moved a window farther than its drift allows
 
 
 def candidate_matches(data: MapInput, settings: MapSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -195,135 +185,18 @@ def build_pose_map(data: MapInput, settings: MapSettings = MapSettings(), report
     for a, b, t in zip(mi, mj, turn):
         partners[a][b] = t
         partners[b][a] = -t
-    poses = np.zeros((n, 3))
-    placed = np.zeros(n, dtype=bool)
-    segments = [np.flatnonzero(data.segment == s) for s in np.unique(data.segment)]
-    segments.sort(key=len, reverse=True)
-    windows = [(k, rows[start:start + settings.window]) for k, rows in enumerate(segments)
-               for start in range(0, len(rows), settings.window)]
-    anchor = segments[0][0]
-    pending = windows
-    first = True
-    while pending:
-        left = []
-        for k, rows in pending:
-            if first:
-                poses[rows] = compose(np.zeros(3), relative(data.odometry[rows[0]], data.odometry[rows]))
-                placed[rows] = True
-                first = False
-                _advance(progress, len(rows))
-                continue
-            if _place_window(rows, data, partners, poses, placed, settings):
-                _advance(progress, len(rows))
-            else:
-                left.append((k, rows))
-        if len(left) == len(pending):
-            break
-        pending = left
+    placement = place_pictures(data, partners, mi, mj, turn, settings, progress)
+    placed = placement.placed
     unplaced = int(np.count_nonzero(~placed))
     if unplaced and report:
         report(f"{unplaced} of {n} pictures match nothing in the map and are left out of it "
                f"(a place the other runs never saw)")
-    _advance(progress, unplaced)
-    result_poses, inliers, iterations = _relax_all(data, poses, placed, mi, mj, turn, settings, anchor)
-    return PoseMapResult(result_poses, placed, inliers, len(mi), iterations)
-
-
-def _advance(progress, n: int) -> None:
-    if progress is not None and n:
-        progress(n)
-
-
-def _place_window(rows: np.ndarray, data: MapInput, partners, poses: np.ndarray, placed: np.ndarray,
-                  settings: MapSettings) -> bool:
-    """Place one window of a segment; False if neither continuity nor a vote can."""
-    previous = rows[0] - 1
-    odom = data.odometry
-    transform = None  # segment odometry frame -> map frame
-    if previous >= 0 and data.segment[previous] == data.segment[rows[0]] and placed[previous]:
-        transform = compose(poses[previous], inverse(odom[previous]))
-    matches = [(i, j) for i in rows for j in partners[i] if placed[j]]
-    turn = {(i, j): partners[i][j] for i, j in matches}
-    if transform is None:
-        transform = _vote(matches, [turn[m] for m in matches], odom, poses, settings)
-        if transform is None:
-            return False
-        previous = -1
-    initial = compose(transform, odom[rows])
-    def agreeing(initial: np.ndarray) -> list[tuple[int, int]]:
-        return [(i, j) for i, j in matches if _agrees(initial[rows.searchsorted(i)], poses[j], settings)]
-
-    inlier = agreeing(initial)
-    if previous >= 0 and len(inlier) < settings.min_votes:
-        # Back at a place seen long ago, the odometry has drifted past the gate:
-        # a vote of many matches closes the loop here (the global relaxation
-        # then bends the path since), not one that few of them agree on.
-        strict = replace(settings, min_votes=settings.loop_votes)
-        closing = _vote(matches, [turn[m] for m in matches], odom, poses, strict)
-        if closing is not None:
-            initial = compose(closing, odom[rows])
-            inlier = agreeing(initial)
-            previous = -1
-    local = {int(r): k for k, r in enumerate(rows)}
-    fixed_rows = sorted({j for _, j in inlier} | ({int(previous)} if previous >= 0 else set()))
-    for r in fixed_rows:
-        local[r] = len(local)
-    window_poses = np.vstack([initial, poses[fixed_rows]]) if fixed_rows else initial.copy()
-    factors = Factors()
-    steps = relative(odom[rows[:-1]], odom[rows[1:]])
-    factors.add([local[r] for r in rows[:-1]], [local[r] for r in rows[1:]], steps,
-                odometry_sigmas(steps, data.blocked[rows[:-1]], settings), robust=False)
-    if previous >= 0:
-        step = relative(odom[previous], odom[rows[0]])[None]
-        factors.add([local[int(previous)]], [local[int(rows[0])]], step,
-                    odometry_sigmas(step, data.blocked[[previous]], settings), robust=False)
-    if inlier:
-        factors.add([local[j] for _, j in inlier], [local[i] for i, _ in inlier],
-                    _same_place([turn[m] for m in inlier]), _same_place_sigma(settings), robust=True)
-    fixed = list(range(len(rows), len(window_poses))) if fixed_rows else [0]
-    relaxed = relax(window_poses, factors, fixed=fixed).poses
-    poses[rows] = relaxed[:len(rows)]
-    placed[rows] = True
-    return True
-
-
-def _same_place(turns) -> np.ndarray:
-    """Two matched pictures: taken at one spot, the second turned by ``turns`` from the first."""
-    turns = np.asarray(turns, dtype=np.float64)
-    return np.column_stack([np.zeros(len(turns)), np.zeros(len(turns)), turns])
-
-
-def _same_place_sigma(settings: MapSettings) -> np.ndarray:
-    return np.array([settings.same_place_along_mm, settings.same_place_across_mm,
-                     math.radians(settings.same_place_deg)])
-
-
-def _agrees(pose: np.ndarray, other: np.ndarray, settings: MapSettings) -> bool:
-    return (math.hypot(pose[0] - other[0], pose[1] - other[1]) <= settings.gate_mm
-            and abs(float(wrap(pose[2] - other[2]))) <= math.radians(settings.gate_deg))
-
-
-def _vote(matches, turns, odom: np.ndarray, poses: np.ndarray, settings: MapSettings):
-    """The odometry-frame -> map transform most matches agree on, or None."""
-    if len(matches) < settings.min_votes:
-        return None
-    i = np.array([m[0] for m in matches])
-    j = np.array([m[1] for m in matches])
-    seen_from = compose(poses[j], _same_place(turns))  # where each match puts picture i
-    transforms = compose(seen_from, inverse(odom[i]))
-    # Agreement is judged where it matters: at the window's pictures.
-    centre = odom[i]
-    best, best_votes = None, 0
-    for t in transforms:
-        predicted = compose(t, centre)
-        close = (np.hypot(predicted[:, 0] - seen_from[:, 0], predicted[:, 1] - seen_from[:, 1]) <= settings.vote_mm) & \
-                (np.abs(wrap(predicted[:, 2] - seen_from[:, 2])) <= math.radians(settings.vote_deg))
-        votes = int(close.sum())
-        if votes > best_votes:
-            best, best_votes = t, votes
-    if best_votes < settings.min_votes:
-        return None
-    return best
+    if unplaced and progress is not None:
+        progress(unplaced)
+    result_poses, inliers, iterations = _relax_all(data, placement.poses, placed, mi, mj, turn, settings,
+                                                   placement.anchor)
+    return PoseMapResult(result_poses, placed, inliers, len(mi), iterations, placement.loops_closed,
+                         placement.loops_refused)
 
 
 def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.ndarray, mj: np.ndarray,
@@ -331,16 +204,20 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
     rows = np.flatnonzero(placed)
     local = np.full(len(poses), -1, dtype=np.int64)
     local[rows] = np.arange(len(rows))
-    consecutive = rows[:-1][(np.diff(rows) == 1) & (data.segment[rows[1:]] == data.segment[rows[:-1]])]
+    consecutive = consecutive_rows(data, rows)
     steps = relative(data.odometry[consecutive], data.odometry[consecutive + 1])
     sigmas = odometry_sigmas(steps, data.blocked[consecutive], settings)
     both = placed[mi] & placed[mj]
+    # A match the placement puts far apart is a look-alike's: the guess below
+    # weighs matches by their consensus, and look-alikes come in sequences that
+    # agree among themselves.
+    both[both] = agreeing(poses[mi[both]], poses[mj[both]], settings, settings.guess_gate_mm, settings.guess_gate_deg)
     mi, mj, turn = mi[both], mj[both], turn[both]
 
     def graph(use: np.ndarray) -> Factors:
         factors = Factors()
         factors.add(local[consecutive], local[consecutive + 1], steps, sigmas, robust=False)
-        factors.add(local[mj[use]], local[mi[use]], _same_place(turn[use]), _same_place_sigma(settings), robust=True)
+        factors.add(local[mj[use]], local[mi[use]], same_place(turn[use]), same_place_sigma(settings), robust=True)
         return factors
 
     current = poses[rows].copy()
@@ -348,8 +225,8 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
     iterations = 0
     if settings.global_guess and len(mi):
         # The placement's drifted stretches would hold Gauss-Newton in a bent
-        # minimum: start from the global guess over every match, relax on the
-        # matches it kept, then gate them all again below.
+        # minimum: start from the global guess over every match the placement
+        # does not refute, relax on the matches it kept, then gate them all again below.
         reference = _segments_rigid(data, poses, rows)
         follows = np.zeros(len(rows), dtype=bool)
         turns = np.zeros(len(rows))
@@ -364,7 +241,7 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
         current, iterations = result.poses, result.iterations
     kept = np.zeros((0, 2), dtype=np.int64)
     for done in range(settings.relax_passes):
-        gate = _gate(current[local[mi]], current[local[mj]], settings)
+        gate = agreeing(current[local[mi]], current[local[mj]], settings)
         steps_allowed = GAUSS_NEWTON_STEPS if done == 0 else settings.regate_iterations
         result = relax(current, graph(gate), fixed=fixed, iterations=steps_allowed)
         current = result.poses
@@ -388,7 +265,3 @@ def _segments_rigid(data: MapInput, poses: np.ndarray, rows: np.ndarray) -> np.n
         out[mine] = compose(compose(poses[first], inverse(data.odometry[first])), data.odometry[rows[mine]])
     return out
 
-
-def _gate(a: np.ndarray, b: np.ndarray, settings: MapSettings) -> np.ndarray:
-    return (np.hypot(a[:, 0] - b[:, 0], a[:, 1] - b[:, 1]) <= settings.gate_mm) & \
-           (np.abs(wrap(a[:, 2] - b[:, 2])) <= math.radians(settings.gate_deg))
