@@ -92,7 +92,7 @@ class MapSettings:
     regate_iterations: int = 2  # Gauss-Newton steps of each relaxation after the first (it starts at an optimum)
     loop_votes: int = 6  # agreeing matches that move a window off its drifted odometry (a loop closed)
     global_guess: bool = True  # relax from headings-then-positions over every match (pose_guess), not the placement
-    loop_drift_sigmas: float = 1.0  # a loop's vote may move a window the gate plus this many sds of its drift since its anchor
+    loop_drift_sigmas: float = 1.0  # a loop vote may move a window the gate + this many sds of its drift since its anchor
     guess_gate_mm: float = 2000.0  # matches farther apart than this on the placement are left out of the map
     guess_gate_deg: float = 60.0
 

@@ -103,7 +103,8 @@ def place_pictures(data: MapInput, partners: list[dict[int, float]], mi: np.ndar
     placed = np.zeros(n, dtype=bool)
     segments = [np.flatnonzero(data.segment == s) for s in np.unique(data.segment)]
     segments.sort(key=len, reverse=True)
-    windows = [rows[start:start + settings.window] for rows in segments for start in range(0, len(rows), settings.window)]
+    windows = [rows[start:start + settings.window] for rows in segments
+               for start in range(0, len(rows), settings.window)]
     first = windows[0]
     poses[first] = relative(data.odometry[first[0]], data.odometry[first])
     placed[first] = True
@@ -170,14 +171,15 @@ def _place_window(rows: np.ndarray, data: MapInput, partners, poses: np.ndarray,
         if closing is not None:
             moved = compose(closing, odom[rows])
             shift = float(np.max(np.hypot(moved[:, 0] - initial[:, 0], moved[:, 1] - initial[:, 1])))
-            if shift <= settings.gate_mm + settings.loop_drift_sigmas * _drift_mm(data, anchored.get(segment), rows[0], settings):
+            drift = _drift_mm(data, anchored.get(segment), int(rows[0]), settings)
+            if shift <= settings.gate_mm + settings.loop_drift_sigmas * drift:
                 initial = moved
                 inlier = agreeing_matches(initial)
                 previous = -1
                 outcome = "closed"
             else:
                 outcome = "refused"
-    if outcome != "drifting" and outcome != "refused":
+    if outcome in ("anchored", "closed"):
         anchored[segment] = int(rows[-1])
     _relax_window(rows, initial, data, poses, placed, inlier, turn, int(previous), settings)
     return outcome
