@@ -23,8 +23,9 @@ RatSLAM's experience map and SPTM's graph of observations:
    headings from every factor's turn, then positions, each a linear problem,
    false matches weighed out by graduated non-convexity), read against each
    segment's odometry carried rigidly to where the placement put it, its
-   headings walked in picture order and kept by the matches, and over the
-   matches the placement does not refute (``guess_gate_*``); it is
+   headings walked in picture order and kept by the matches, and, once the
+   placement refused a vote, over the matches it does not refute
+   (``guess_gate_*``); it is
    relaxed on the matches the guess kept, then again after gating every match
    on the relaxed poses (``relax_passes``; the later passes start at an
    optimum and take ``regate_iterations`` steps). The placement alone bends
@@ -194,13 +195,14 @@ def build_pose_map(data: MapInput, settings: MapSettings = MapSettings(), report
     if unplaced and progress is not None:
         progress(unplaced)
     result_poses, inliers, iterations = _relax_all(data, placement.poses, placed, mi, mj, turn, settings,
-                                                   placement.anchor)
+                                                   placement.anchor, look_alikes=placement.loops_refused > 0)
     return PoseMapResult(result_poses, placed, inliers, len(mi), iterations, placement.loops_closed,
                          placement.loops_refused)
 
 
 def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.ndarray, mj: np.ndarray,
-               turn: np.ndarray, settings: MapSettings, anchor: int) -> tuple[np.ndarray, np.ndarray, int]:
+               turn: np.ndarray, settings: MapSettings, anchor: int,
+               look_alikes: bool = False) -> tuple[np.ndarray, np.ndarray, int]:
     rows = np.flatnonzero(placed)
     local = np.full(len(poses), -1, dtype=np.int64)
     local[rows] = np.arange(len(rows))
@@ -208,10 +210,13 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
     steps = relative(data.odometry[consecutive], data.odometry[consecutive + 1])
     sigmas = odometry_sigmas(steps, data.blocked[consecutive], settings)
     both = placed[mi] & placed[mj]
-    # A match the placement puts far apart is a look-alike's: the guess below
-    # weighs matches by their consensus, and look-alikes come in sequences that
-    # agree among themselves.
-    both[both] = agreeing(poses[mi[both]], poses[mj[both]], settings, settings.guess_gate_mm, settings.guess_gate_deg)
+    if look_alikes:
+        # The placement refused a vote: there are look-alikes that agree among
+        # themselves, and the guess below weighs matches by their consensus. So a
+        # match the placement puts far apart is left out; without look-alikes the
+        # placement, which drifts between loops, refutes nothing.
+        both[both] = agreeing(poses[mi[both]], poses[mj[both]], settings, settings.guess_gate_mm,
+                              settings.guess_gate_deg)
     mi, mj, turn = mi[both], mj[both], turn[both]
 
     def graph(use: np.ndarray) -> Factors:
