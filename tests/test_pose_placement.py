@@ -47,3 +47,13 @@ def test_a_loop_closed_by_a_vote_is_spread_back_along_the_path(monkeypatch):
     jumped = _place(data)
     assert jumped.loops_closed == solved.loops_closed
     assert trajectory_error(solved.poses, truth).rmse_mm < 0.7 * trajectory_error(jumped.poses, truth).rmse_mm
+
+
+def test_with_no_vote_refused_the_guess_reads_even_the_matches_the_placement_puts_far_apart():
+    data, truth = _map_input([_two_laps(turn_slip=0.25)], Appearance(seed=1))
+    settings = MapSettings(loop_votes=10 ** 6)  # no vote closes the loop: the placement drifts metres off
+    placement = _place(data, settings)
+    assert placement.loops_refused == 0
+    assert trajectory_error(placement.poses, truth).rmse_mm > 1000.0
+    # the matches that close the loop lie metres apart on the placement; gated by it, they would be left out
+    assert trajectory_error(build_pose_map(data, settings).poses, truth).rmse_mm < 300.0
