@@ -46,10 +46,9 @@ import numpy as np
 
 from brain.learning.errors import LearningError
 from brain.learning.place_recognition import AppearanceSettings, compass_pairs, matching_part, nearest
-from brain.learning.pose_graph import GAUSS_NEWTON_STEPS, Factors, compose, inverse, relative, relax
+from brain.learning.pose_graph import GAUSS_NEWTON_STEPS, Factors, compose, inverse, relax
 from brain.learning.pose_guess import headings_in_order, initial_guess
-from brain.learning.pose_placement import (agreeing, consecutive_rows, odometry_sigmas, place_pictures, same_place,
-                                          same_place_sigma)
+from brain.learning.pose_placement import PlacedGraph, agreeing, place_pictures
 
 Report = Callable[[str], None]
 
@@ -203,12 +202,8 @@ def build_pose_map(data: MapInput, settings: MapSettings = MapSettings(), report
 def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.ndarray, mj: np.ndarray,
                turn: np.ndarray, settings: MapSettings, anchor: int,
                look_alikes: bool = False) -> tuple[np.ndarray, np.ndarray, int]:
-    rows = np.flatnonzero(placed)
-    local = np.full(len(poses), -1, dtype=np.int64)
-    local[rows] = np.arange(len(rows))
-    consecutive = consecutive_rows(data, rows)
-    steps = relative(data.odometry[consecutive], data.odometry[consecutive + 1])
-    sigmas = odometry_sigmas(steps, data.blocked[consecutive], settings)
+    placed_graph = PlacedGraph.of(data, placed, settings)
+    rows, local, consecutive = placed_graph.rows, placed_graph.local, placed_graph.consecutive
     both = placed[mi] & placed[mj]
     if look_alikes:
         # The placement refused a vote: there are look-alikes that agree among
@@ -220,10 +215,7 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
     mi, mj, turn = mi[both], mj[both], turn[both]
 
     def graph(use: np.ndarray) -> Factors:
-        factors = Factors()
-        factors.add(local[consecutive], local[consecutive + 1], steps, sigmas, robust=False)
-        factors.add(local[mj[use]], local[mi[use]], same_place(turn[use]), same_place_sigma(settings), robust=True)
-        return factors
+        return placed_graph.factors(mi[use], mj[use], turn[use], settings)
 
     current = poses[rows].copy()
     fixed = (int(local[anchor]),)
@@ -237,8 +229,8 @@ def _relax_all(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.nda
         turns = np.zeros(len(rows))
         turn_sigmas = np.zeros(len(rows))
         follows[local[consecutive + 1]] = True
-        turns[local[consecutive + 1]] = steps[:, 2]
-        turn_sigmas[local[consecutive + 1]] = sigmas[:, 2]
+        turns[local[consecutive + 1]] = placed_graph.steps[:, 2]
+        turn_sigmas[local[consecutive + 1]] = placed_graph.sigmas[:, 2]
         reference[:, 2] = headings_in_order(reference[:, 2], follows, turns, turn_sigmas, local[mj], local[mi], turn,
                                             math.radians(settings.same_place_deg), math.radians(settings.vote_deg))
         guess = initial_guess(reference, graph(np.ones(len(mi), dtype=bool)), fixed=fixed)

@@ -88,9 +88,33 @@ def agreeing(a: np.ndarray, b: np.ndarray, settings: MapSettings, gate_mm: float
            (np.abs(wrap(a[:, 2] - b[:, 2])) <= math.radians(gate_deg))
 
 
-def consecutive_rows(data: MapInput, rows: np.ndarray) -> np.ndarray:
-    """The rows of ``rows`` whose next picture is the same segment's next one and also in ``rows``."""
-    return rows[:-1][(np.diff(rows) == 1) & (data.segment[rows[1:]] == data.segment[rows[:-1]])]
+@dataclass(frozen=True)
+class PlacedGraph:
+    """The pose graph over the placed pictures: their indices in it and their
+    odometry factors, to which each solve adds the matches it trusts."""
+
+    rows: np.ndarray  # the placed pictures, in order
+    local: np.ndarray  # (N,) each picture's index among ``rows`` (-1: not placed)
+    consecutive: np.ndarray  # the rows whose next picture is their segment's next one, placed too
+    steps: np.ndarray  # (K, 3) odometry from each of those to the next
+    sigmas: np.ndarray  # (K, 3) and its standard deviations
+
+    @classmethod
+    def of(cls, data: MapInput, placed: np.ndarray, settings: MapSettings) -> "PlacedGraph":
+        rows = np.flatnonzero(placed)
+        local = np.full(len(placed), -1, dtype=np.int64)
+        local[rows] = np.arange(len(rows))
+        consecutive = rows[:-1][(np.diff(rows) == 1) & (data.segment[rows[1:]] == data.segment[rows[:-1]])]
+        steps = relative(data.odometry[consecutive], data.odometry[consecutive + 1])
+        return cls(rows, local, consecutive, steps, odometry_sigmas(steps, data.blocked[consecutive], settings))
+
+    def factors(self, mi: np.ndarray, mj: np.ndarray, turn: np.ndarray, settings: MapSettings) -> Factors:
+        """The odometry factors and the matches (mi, mj) as same-place loop closures."""
+        factors = Factors()
+        factors.add(self.local[self.consecutive], self.local[self.consecutive + 1], self.steps, self.sigmas,
+                    robust=False)
+        factors.add(self.local[mj], self.local[mi], same_place(turn), same_place_sigma(settings), robust=True)
+        return factors
 
 
 def place_pictures(data: MapInput, partners: list[dict[int, float]], mi: np.ndarray, mj: np.ndarray,
@@ -251,17 +275,10 @@ def _solve_again(data: MapInput, poses: np.ndarray, placed: np.ndarray, mi: np.n
                  turn: np.ndarray, settings: MapSettings, anchor: int) -> None:
     """Every placed picture solved again on its odometry and the matches that agree
     with the map as it is (the global guess from it, then Gauss-Newton)."""
-    rows = np.flatnonzero(placed)
-    local = np.full(len(poses), -1, dtype=np.int64)
-    local[rows] = np.arange(len(rows))
-    consecutive = consecutive_rows(data, rows)
-    steps = relative(data.odometry[consecutive], data.odometry[consecutive + 1])
+    graph = PlacedGraph.of(data, placed, settings)
     use = placed[mi] & placed[mj]
     use[use] = agreeing(poses[mi[use]], poses[mj[use]], settings)
-    factors = Factors()
-    factors.add(local[consecutive], local[consecutive + 1], steps,
-                odometry_sigmas(steps, data.blocked[consecutive], settings), robust=False)
-    factors.add(local[mj[use]], local[mi[use]], same_place(turn[use]), same_place_sigma(settings), robust=True)
-    fixed = (int(local[anchor]),)
-    guess = initial_guess(poses[rows], factors, fixed=fixed, steps=RESOLVE_NARROWINGS)
-    poses[rows] = relax(guess.poses, factors, fixed=fixed, iterations=RESOLVE_STEPS).poses
+    factors = graph.factors(mi[use], mj[use], turn[use], settings)
+    fixed = (int(graph.local[anchor]),)
+    guess = initial_guess(poses[graph.rows], factors, fixed=fixed, steps=RESOLVE_NARROWINGS)
+    poses[graph.rows] = relax(guess.poses, factors, fixed=fixed, iterations=RESOLVE_STEPS).poses
