@@ -77,7 +77,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
     taken (``map_report.truth_as_map``), the ceiling of mapping; ``map_options``:
     ``MapSettings`` fields the pose map is built with."""
     from brain.learning.states import estimate_cluster_count
-    from brain.map_report import describe_pose_map, map_truth, truth_as_map, world_to_map
+    from brain.map_report import describe_pose_map, map_truth, truth_as_map, truth_frame
     from brain.processing import ProcessOptions, ProcessSummary, build_model
     from brain.model_store import save_model, save_pose_model
     from brain.learning.pose_map import MapSettings
@@ -125,7 +125,7 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
                  f"({summary.empty_states} empty), {summary.transitions} transitions "
                  f"in {timings['process_s']:.0f} s")
     map_report = {}
-    w2m = None
+    frame = None
     if {"pose-map", "oracle"} & set(methods):
         began = time.perf_counter()
         map_settings = replace(MapSettings(), **(map_options or {}))
@@ -137,10 +137,10 @@ def run_experiment(config: BrainConfig, out: Path, steps: int, runs: int, method
         truth = map_truth(pose_model)
         map_report = describe_pose_map(pose_model, truth)
         console.note(f"pose map: {map_report['line']} in {timings['pose_map_s']:.1f} s")
-        w2m = world_to_map(pose_model, truth)
+        frame = truth_frame(pose_model, truth)
 
     return _navigate(config, out, steps, runs, methods, test_world, clusters, method, seed, goal_tolerance,
-                     pose_options, model_folder, timings, (model, map_report, w2m), {"dataset": str(dataset)}, console,
+                     pose_options, model_folder, timings, (model, map_report, frame), {"dataset": str(dataset)}, console,
                      workers)
 
 
@@ -158,10 +158,10 @@ def _start_afresh(dataset: Path, console) -> None:
 
 
 def _load_built(folder: Path, methods: list[str], console: ExperimentConsole):
-    """(model, pose-map report, world-to-map transform) of a processed model folder
+    """(model, pose-map report, the truth carried into its map: ``TruthFrame``) of a processed model folder
     (one with a pose map if ``methods`` need it: see ``missing_pose_map``)."""
     from brain.model_store import load_model, load_pose_model
-    from brain.map_report import describe_pose_map, map_truth, world_to_map
+    from brain.map_report import describe_pose_map, map_truth, truth_frame
 
     model = load_model(folder)
     if not {"pose-map", "oracle"} & set(methods):
@@ -170,7 +170,7 @@ def _load_built(folder: Path, methods: list[str], console: ExperimentConsole):
     truth = map_truth(pose_model)
     report = describe_pose_map(pose_model, truth)
     console.note(f"pose map: {report['line']}")
-    return model, report, world_to_map(pose_model, truth)
+    return model, report, truth_frame(pose_model, truth)
 
 
 def _navigate(config: BrainConfig, out: Path, steps: int, runs: int, methods: list[str], test_world: str | None,
@@ -184,8 +184,8 @@ def _navigate(config: BrainConfig, out: Path, steps: int, runs: int, methods: li
     from brain.scoreboard import scoreboard, scoreboard_table, shortest_action_path
     from brain.worlds import with_world
 
-    model, map_report, w2m = built
-    if "oracle" in methods and w2m is None:
+    model, map_report, frame = built
+    if "oracle" in methods and frame is None:
         raise LearningError(f"{model_folder}: the oracle row needs the simulator's truth of the model's pictures "
                             "(truth.csv beside each dataset) and none was found: run from the folder the model was "
                             "made in (its picture paths are relative to it), or drop --planner oracle")
@@ -202,7 +202,7 @@ def _navigate(config: BrainConfig, out: Path, steps: int, runs: int, methods: li
         # Every (start, run) its own seed, the same for every method: they meet the same world.
         plan = [PlannedRun(sc, st, g, m, r, (seed, k, r)) for k, (sc, st, g) in enumerate(scenario_runs(world))
                 for m in methods for r in range(runs)]
-        setting = RunSetting(config, navigation_config, model_folder, goal_tolerance, pose_options, w2m)
+        setting = RunSetting(config, navigation_config, model_folder, goal_tolerance, pose_options, frame)
         with console.progress("navigating", len(plan)) as advance:
             results, wall_s = run_plan(setting, plan, workers, session, advance)
     timings["navigate_s"] = time.perf_counter() - began

@@ -97,3 +97,15 @@ def world_to_map(model, truth=_READ) -> np.ndarray | None:
         return None
     poses, found = truth
     return inverse(align_rigid(model.poses[found], poses[found]))
+
+
+def truth_frame(model, truth=_READ):
+    """The world carried into the map through its nearest training pictures (``TruthFrame``: the oracle's
+    pose, the check of every belief), fitted on the pictures' true poses; None without ground truth."""
+    from brain.truth_frame import TruthFrame
+
+    truth = map_truth(model) if truth is _READ else truth
+    if truth is None:
+        return None
+    poses, found = truth
+    return TruthFrame(model.poses[found], poses[found])

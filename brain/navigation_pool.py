@@ -44,18 +44,17 @@ class PlannedRun:
 
 @dataclass(frozen=True)
 class RunSetting:
-    """What every run shares: the configs, the model, the map's frame in the world."""
+    """What every run shares: the configs, the model, the simulator's truth carried into the map."""
 
     config: BrainConfig  # the training config (the navigators' settings)
     navigation_config: BrainConfig  # the same in the test world
     model_folder: Path
     goal_tolerance: float
     pose_options: dict
-    map_to_world: object  # the pose map's frame in the world (3x3), or None
+    truth_frame: object  # ``TruthFrame``: the world into the pose map's frame and back, or None
 
 
 def _navigate(session: RobotSession, setting: RunSetting, planned: PlannedRun) -> tuple[RunResult, float]:
-    from brain.learning.pose_graph import inverse
     from brain.navigators import open_navigator
 
     def factory():
@@ -65,13 +64,12 @@ def _navigate(session: RobotSession, setting: RunSetting, planned: PlannedRun) -
             navigator = open_navigator(pose_config, setting.model_folder, "value-iteration", rng,
                                        **setting.pose_options)
             if planned.method == "oracle":
-                return OracleNavigator(navigator, session.arena.body, setting.map_to_world)
+                return OracleNavigator(navigator, session.arena.body, setting.truth_frame)
             return navigator
         cluster_config = setting.config.with_overrides(navigation={"navigator": "clusters"})
         return open_navigator(cluster_config, setting.model_folder, planned.method, rng)
 
-    w2m = setting.map_to_world
-    tracked = inverse(w2m) if (w2m is not None and planned.method == "pose-map") else None
+    tracked = setting.truth_frame if planned.method == "pose-map" else None
     began = time.perf_counter()
     result = navigate_once(session, factory, planned.scenario, planned.start, planned.goal, planned.method,
                            planned.run, setting.goal_tolerance, tracked, run_seed=list(planned.seed))

@@ -17,7 +17,6 @@ import numpy as np
 
 from behaviors.base import Status
 from brain.learning.errors import LearningError
-from brain.learning.pose_graph import compose
 from brain.session import RobotSession
 
 AT_GOAL_MM = 500.0  # [mm] ground-truth tolerance: one step
@@ -39,9 +38,9 @@ class RunResult:
     final_error_mm: float
     trail: list = field(default_factory=list)  # true (x_mm, y_mm, theta_deg) along the run
     localized: list = field(default_factory=list)  # per picture: the belief within 500 mm and 45 deg of the truth
-    goal_error: tuple | None = None  # (mm, deg) of the goal pose the navigator took from the goal picture
+    goal_error: tuple | None = None  # (mm, deg) of the goal pose it took from the goal picture from the true one's
     beliefs: list = field(default_factory=list)  # per picture: the belief (x_mm, y_mm, theta_deg) in the world frame
-    belief_error_mm: list = field(default_factory=list)  # per picture: how far the belief lay from the truth
+    belief_error_mm: list = field(default_factory=list)  # per picture: the belief's distance from the truth (the map's)
     steps: list = field(default_factory=list)  # per action reported to the navigator: "name:outcome" (back-offs too)
 
     @property
@@ -56,12 +55,12 @@ def pose_error(pose, goal) -> tuple[float, float]:
 
 
 def navigate_once(session: RobotSession, navigator_factory, scenario: str, start: str, goal: str,
-                  method: str, run: int, goal_tolerance: float = 0.0, map_to_world=None,
+                  method: str, run: int, goal_tolerance: float = 0.0, truth_frame=None,
                   run_seed=None) -> RunResult:
     """One run: the robot is put at ``start``, shown a picture taken at ``goal``, and
     navigates with a fresh navigator from ``navigator_factory()``. With
-    ``map_to_world`` (a pose navigator's map frame in the world), every belief is
-    checked against the truth. With ``run_seed`` the simulator's noise and people
+    ``truth_frame`` (``TruthFrame``: the world carried into a pose navigator's map),
+    every belief is checked against the truth. With ``run_seed`` the simulator's noise and people
     start anew from it (``SimulatedArena.begin_run``): methods given the same
     ``run_seed`` meet the same world, whatever ran before."""
     arena = session.arena
@@ -87,14 +86,13 @@ def navigate_once(session: RobotSession, navigator_factory, scenario: str, start
         return RunResult(scenario, start, goal, method, run, False, False, 0, 0.0, f"no plan: {exc}", error_mm)
     truth = arena.body.truth_log
     first = len(truth) if truth is not None else 0
-    if map_to_world is not None:
-        tracked = TrackedNavigator(navigator, arena.body, map_to_world)
+    if truth_frame is not None:
+        tracked = TrackedNavigator(navigator, arena.body, truth_frame)
     else:
         tracked = navigator if isinstance(navigator, _PassThrough) else LoggedNavigator(navigator, arena.body)
     goal_error = None
-    if map_to_world is not None and getattr(navigator, "goal_pose", None) is not None:
-        x, y, theta = compose(np.asarray(map_to_world, dtype=np.float64), navigator.goal_pose)
-        goal_error = tuple(round(v, 1) for v in pose_error((x, y, math.degrees(theta)), goal_pose))
+    if truth_frame is not None and getattr(navigator, "goal_pose", None) is not None:
+        goal_error = tuple(round(v, 1) for v in map_error(truth_frame, navigator.goal_pose, goal_pose))
     behaviour = session.start_navigation(tracked, seed=None if run_seed is None else [*run_seed, 1])
     session.run_mode()
     trail = [tuple(p[1:]) for p in truth[first:]] if truth is not None else []
@@ -156,17 +154,18 @@ class LoggedNavigator(_PassThrough):
 
 class OracleNavigator(_PassThrough):
     """The experimenter's ceiling: a ``PoseNavigator`` fed the simulator's true pose
-    (carried into the map frame) instead of localizing from pictures, and aimed at
-    the goal's true pose. What it fails, the training data and the plan fail; what
-    only the pose-map row fails, perception does."""
+    (carried into the map frame through the nearest training pictures: ``TruthFrame``)
+    instead of localizing from pictures, and aimed at the goal's true pose. What it
+    fails, the training data, the map and the plan fail; what only the pose-map row
+    fails, perception does."""
 
-    def __init__(self, navigator, body, world_to_map) -> None:
+    def __init__(self, navigator, body, truth_frame) -> None:
         super().__init__(navigator, body)
-        self.world_to_map = np.asarray(world_to_map, dtype=np.float64)
+        self.truth_frame = truth_frame
 
     def _in_map(self, pose) -> np.ndarray:
         x, y, theta_deg = pose
-        return compose(self.world_to_map, np.array([x, y, math.radians(theta_deg)]))
+        return self.truth_frame.to_map(np.array([x, y, math.radians(theta_deg)]))
 
     def set_goal_world_pose(self, pose) -> None:
         self.navigator.set_goal_pose(self._in_map(pose))
@@ -177,23 +176,33 @@ class OracleNavigator(_PassThrough):
 
 class TrackedNavigator(_PassThrough):
     """The experimenter's notebook: passes everything to the navigator and, after
-    each picture, writes down the belief (carried into the world frame), how far
-    it lies from where the robot truly is, and whether that is within 500 mm and
-    45 deg."""
+    each picture, writes down the belief (carried into the world frame, for the
+    trail pictures), how far it lies from where the map has the robot's true pose
+    (``TruthFrame.to_map``: on a bent map the belief is judged against the map's own
+    corridor there, not against one rigid fit), and whether that is within 500 mm
+    and 45 deg."""
 
-    def __init__(self, navigator, body, map_to_world) -> None:
+    def __init__(self, navigator, body, truth_frame) -> None:
         super().__init__(navigator, body)
-        self.map_to_world = np.asarray(map_to_world, dtype=np.float64)
+        self.truth_frame = truth_frame
         self.localized: list[bool] = []
         self.beliefs: list[tuple[float, float, float]] = []
         self.belief_error_mm: list[float] = []
 
     def observe(self, image, odom_pose=None):
         estimate = self.navigator.observe(image, odom_pose)
-        x, y, theta = compose(self.map_to_world, np.asarray(estimate.pose, dtype=np.float64))
-        belief = (float(x), float(y), math.degrees(float(theta)))
-        error_mm, error_deg = pose_error(belief, self.body.true_pose)
-        self.beliefs.append(belief)
+        believed = np.asarray(estimate.pose, dtype=np.float64)
+        error_mm, error_deg = map_error(self.truth_frame, believed, self.body.true_pose)
+        x, y, theta = self.truth_frame.to_world(believed)
+        self.beliefs.append((float(x), float(y), math.degrees(float(theta))))
         self.belief_error_mm.append(round(error_mm, 1))
         self.localized.append(bool(error_mm <= AT_GOAL_MM and error_deg <= AT_GOAL_DEG))
         return estimate
+
+
+def map_error(truth_frame, map_pose: np.ndarray, world_pose) -> tuple[float, float]:
+    """(mm, deg) between a map pose (x_mm, y_mm, theta_rad) and where the map has a true pose (x_mm, y_mm, theta_deg)."""
+    x, y, theta_deg = world_pose
+    truth = truth_frame.to_map(np.array([x, y, math.radians(theta_deg)]))
+    return pose_error((map_pose[0], map_pose[1], math.degrees(map_pose[2])),
+                      (truth[0], truth[1], math.degrees(truth[2])))
