@@ -7,7 +7,10 @@ Two strategies, a config choice (``training.explore``):
   last action);
 * ``frontier``: the first action towards the nearest pose not yet photographed,
   by the robot's own odometry (``behaviors.frontier``), skipping actions the
-  sonar finds blocked; random when nothing new is in reach.
+  sonar finds blocked; random when nothing new is in reach. Its turns are squared:
+  a quarter turn ends on the lattice's axis nearest to where it would end by the
+  heading the walls corrected (``behaviors.wall_compass``), so the turns' errors
+  do not pile up and the robot keeps facing along the building's axes.
 
 Both escape a wedge (``behaviors.escape``): once ``escape_after`` outcomes in a row
 were blocked (0: never, the thesis as it was), the next action is one the sonar
@@ -19,6 +22,7 @@ behaviour's job; this behaviour only chooses.
 from __future__ import annotations
 
 import logging
+from dataclasses import replace
 
 import numpy as np
 
@@ -26,11 +30,13 @@ from behaviors.base import ActionResult, ActionSet, Behaviour, Status
 from behaviors.escape import BodyShape, Escape, clear_actions
 from behaviors.frontier import FrontierMap
 from behaviors.wall_compass import WallCompass
+from body.arcos.angles import normalize_deg
 from memory import names
 
 log = logging.getLogger("behaviors.explore")
 
 OPPOSITE_TURNS = {"left": "right", "right": "left"}
+SQUARE_WITHIN_DEG = 45.0  # a squared turn differs from its own by at most this
 STRATEGIES = ("random", "frontier")
 
 
@@ -129,8 +135,24 @@ class Explore(Behaviour):
                 name = self._frontier_choice(pose)
             else:
                 name = self._random_choice()
-            self.request = self.actions.request(name, self.name, timeout_s=self.timeout_s)
+            self.request = self._squared(self.actions.request(name, self.name, timeout_s=self.timeout_s), pose)
         return Status.RUNNING
+
+    def _squared(self, request, pose):
+        """A turn on the spot that ends on the lattice axis nearest to where it would end by the corrected
+        heading (within ``SQUARE_WITHIN_DEG`` of its own turn), the same action still; anything else as it is.
+        Why: a commanded quarter turn errs by a few degrees and odometry reports the command, so without it
+        the robot's true heading wanders off the building's axes (on the office's 20,000 actions, 24 deg off the
+        nearest axis in the median: as if at random), and two visits of one spot seldom face the same way."""
+        if self.compass is None or pose is None or request.distance_mm or not request.rotation_deg:
+            return request
+        axis = self.map.turn_deg
+        heading = float(pose[2])
+        target = axis * round((heading + request.rotation_deg) / axis)
+        rotation = normalize_deg(target - heading)
+        if abs(normalize_deg(rotation - request.rotation_deg)) > SQUARE_WITHIN_DEG:
+            return request
+        return replace(request, rotation_deg=float(rotation))
 
     def on_result(self, result: ActionResult) -> None:
         self.escape.saw(result)

@@ -85,5 +85,28 @@ def test_the_explorer_plans_on_a_heading_the_walls_keep_true(monkeypatch):
     odom_error = np.abs((odom - true + 180.0) % 360.0 - 180.0)
     planned_error = np.abs((planned - true + 180.0) % 360.0 - 180.0)
     assert explore.compass.corrections > 50
-    assert np.median(planned_error) < 0.5 * np.median(odom_error)  # 12.7 against 30.7 deg
-    assert np.mean(planned_error < 10.0) > 0.4 and np.mean(odom_error < 10.0) < 0.1  # 44% and 5%
+    assert np.median(planned_error) < 0.5 * np.median(odom_error)
+    assert np.mean(planned_error < 10.0) > 0.8 and np.mean(odom_error < 10.0) < 0.2  # 97% and 14% (44% and 5% with bare quarter turns)
+
+
+def test_the_explorers_turns_keep_the_robot_facing_along_the_buildings_axes(monkeypatch):
+    """The same 1000 actions: each quarter turn is squared to the axis the corrected heading says is nearest,
+    so the true heading stays near the building's axes (without it, 20% of the office's 21,235 training
+    pictures faced within 10 deg of one: as if at random) and two visits of a spot face the same ways."""
+    import tests.kinematic_robot as kinematic
+
+    true_headings, turns = [], []
+    start_action = kinematic.KinematicRobot.start_action
+
+    def recording_start(self, distance_mm, rotation_deg, timeout_s):
+        true_headings.append(self.body.true_pose[2])
+        turns.append(rotation_deg)
+        start_action(self, distance_mm, rotation_deg, timeout_s)
+
+    monkeypatch.setattr(kinematic.KinematicRobot, "start_action", recording_start)
+    kinematic.train_kinematic("office", start="hall-entrance-west", steps=1000, seed=1, strategy="frontier")
+    off_axis = np.abs((np.array(true_headings) + 45.0) % 90.0 - 45.0)
+    turns = np.abs(np.array(turns))
+    squared = turns[(turns > 45.0) & (turns < 135.0)]
+    assert np.mean(off_axis < 10.0) > 0.9
+    assert np.mean(np.abs(squared - 90.0) > 0.5) > 0.3  # 47% of the turns are not the bare 90 deg
