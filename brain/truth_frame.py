@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
+from scipy.spatial.distance import cdist
 
 from brain.learning.pose_graph import compose, inverse
 
@@ -52,8 +53,7 @@ class TruthFrame:
         pose = np.asarray(pose, dtype=np.float64)
         distance, index = tree.query(pose[:2], k=self.neighbours)
         carried = compose(transforms[np.atleast_1d(index)], pose[None])
-        apart = np.hypot(*(carried[:, None, :2] - carried[None, :, :2]).transpose(2, 0, 1))
-        near = apart <= self.agree_mm
+        near = cdist(carried[:, :2], carried[:, :2]) <= self.agree_mm
         group = near[int(near.sum(axis=1).argmax())]
         weights = np.exp(-0.5 * (np.atleast_1d(distance)[group] / NEAR_MM) ** 2) + 1e-12
         x, y = weights @ carried[group, :2] / weights.sum()
