@@ -14,11 +14,8 @@ compass takes for a turn, while stepping towards the wall changes the view.
 ``relax`` is Gauss-Newton on the sparse normal equations with Cauchy weights
 (iteratively reweighted least squares), the way GTSAM and g2o solve the same
 problem; a false place match far from the others' consensus gets a weight near
-zero instead of bending the map. scipy's sparse LU (SuperLU) solves each step,
-told that the matrix is symmetric positive definite: pivots on the diagonal, in
-a minimum-degree order of H's graph. Its default (row pivoting for stability,
-which this matrix does not need) filled the factors of a 20,000-picture map
-with 30 times more numbers and took 30 s a step instead of 0.3 s.
+zero instead of bending the map. Each step is a sparse Cholesky solve
+(``brain.learning.sparse_cholesky``), ordered once per relaxation.
 """
 
 from __future__ import annotations
@@ -27,9 +24,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from brain.learning.errors import LearningError
+from brain.learning.sparse_cholesky import SpdSolver
 
 
 def wrap(angle_rad):
@@ -135,6 +132,7 @@ def relax(poses: np.ndarray, factors: Factors, fixed=(0,), cauchy_scale: float =
     before, weights = cost(poses)
     current = before
     done = 0
+    solver = SpdSolver()
     for done in range(1, iterations + 1):
         J, e = _jacobian(poses, factors, column)
         w = np.repeat(weights, 3)
@@ -142,7 +140,7 @@ def relax(poses: np.ndarray, factors: Factors, fixed=(0,), cauchy_scale: float =
         H = (JtW @ J).tocsc()
         g = JtW @ e.ravel()
         H = H + sp.identity(H.shape[0], format="csc") * 1e-9
-        step = solve_spd(H, -g)
+        step = solver.solve(H, -g)
         candidate = poses.copy()
         scale = 1.0
         accepted = False
@@ -161,12 +159,6 @@ def relax(poses: np.ndarray, factors: Factors, fixed=(0,), cauchy_scale: float =
         if improvement < tolerance:
             break
     return RelaxResult(poses, done, before, current, weights[factors.robust] > 0.5)
-
-
-def solve_spd(H: sp.csc_matrix, rhs: np.ndarray) -> np.ndarray:
-    """x with H x = rhs for a sparse symmetric positive definite H."""
-    factor = spla.splu(H, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-    return factor.solve(rhs)
 
 
 def _jacobian(poses: np.ndarray, factors: Factors, column: np.ndarray) -> tuple[sp.csr_matrix, np.ndarray]:

@@ -37,7 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from brain.learning.pose_graph import Factors, solve_spd, wrap
+from brain.learning.pose_graph import Factors, wrap
+from brain.learning.sparse_cholesky import solve_spd
 
 GNC_START = 1e4  # the kernel's first width, in squared ``scale``s: nearly least squares
 
