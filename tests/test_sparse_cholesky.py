@@ -1,7 +1,7 @@
 import numpy as np
 import scipy.sparse as sp
 
-from brain.learning.sparse_cholesky import SpdSolver, solve_spd
+from brain.learning.sparse_cholesky import SpdSolver
 
 
 def _grid_laplacian(side: int, weights: np.ndarray) -> sp.csc_matrix:
@@ -46,4 +46,4 @@ def test_a_new_pattern_gets_its_own_order():
 def test_a_matrix_short_of_positive_definite_is_still_solved():
     H = sp.csc_matrix(np.array([[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 3.0]]))  # eigenvalues 3, -1, 3
     rhs = np.array([1.0, 2.0, 3.0])
-    np.testing.assert_allclose(solve_spd(H, rhs), np.linalg.solve(H.toarray(), rhs), atol=1e-12)
+    np.testing.assert_allclose(SpdSolver().solve(H, rhs), np.linalg.solve(H.toarray(), rhs), atol=1e-12)

@@ -38,7 +38,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from brain.learning.pose_graph import Factors, wrap
-from brain.learning.sparse_cholesky import solve_spd
+from brain.learning.sparse_cholesky import SpdSolver
 
 GNC_START = 1e4  # the kernel's first width, in squared ``scale``s: nearly least squares
 
@@ -63,13 +63,14 @@ def initial_guess(reference: np.ndarray, factors: Factors, fixed=(0,), scale: fl
     widths = list(np.geomspace(GNC_START, 1.0, steps)) + [1.0, 1.0]
     robust = factors.robust
     a, b = factors.a, factors.b
+    solver = SpdSolver()  # each stage's narrowings share one pattern
 
     # Headings: theta_b - theta_a = z_theta, as corrections to the reference.
     turn_error = wrap(factors.z[:, 2] - (reference[b, 2] - reference[a, 2])) / factors.sigma[:, 2]
     design = _differences(a, b, column, 1.0 / factors.sigma[:, 2], 1, 0)
     weights = np.ones(len(a))
     for width in widths:
-        correction = _least_squares(design, turn_error, weights, int(free.sum()))
+        correction = _least_squares(design, turn_error, weights, int(free.sum()), solver)
         squared = (design @ correction - turn_error) ** 2
         weights = np.where(robust, _geman_mcclure(squared, scale, width), 1.0)
     theta = reference[:, 2].copy()
@@ -88,7 +89,7 @@ def initial_guess(reference: np.ndarray, factors: Factors, fixed=(0,), scale: fl
                             (factors.z[:, 1] - (-s * dx + c * dy)) / factors.sigma[:, 1]])
     weights = turn_kept.astype(np.float64)
     for width in widths:
-        correction = _least_squares(design, error, np.tile(weights, 2), 2 * int(free.sum()))
+        correction = _least_squares(design, error, np.tile(weights, 2), 2 * int(free.sum()), solver)
         residual = (design @ correction - error).reshape(2, -1)
         squared = np.sum(residual ** 2, axis=0)
         weights = np.where(robust, _geman_mcclure(squared, scale, width), 1.0) * turn_kept
@@ -154,8 +155,9 @@ def _differences(a, b, column, coefficient, per_pose: int, offset: int) -> sp.cs
     return sp.csr_matrix((np.concatenate(values), (np.concatenate(rows), np.concatenate(cols))), shape=(k, width))
 
 
-def _least_squares(design: sp.csr_matrix, target: np.ndarray, weights: np.ndarray, unknowns: int) -> np.ndarray:
+def _least_squares(design: sp.csr_matrix, target: np.ndarray, weights: np.ndarray, unknowns: int,
+                   solver: SpdSolver) -> np.ndarray:
     """argmin_x sum weights * (design x - target)^2, a little ridge keeping unconnected unknowns at zero."""
     weighted = design.T.multiply(weights).tocsr()
     normal = (weighted @ design).tocsc() + sp.identity(unknowns, format="csc") * 1e-9
-    return solve_spd(normal, weighted @ target)
+    return solver.solve(normal, weighted @ target)

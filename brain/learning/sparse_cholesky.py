@@ -53,7 +53,3 @@ def lu_solve(H: sp.spmatrix, rhs: np.ndarray) -> np.ndarray:
                        options={"SymmetricMode": True})
     return factor.solve(np.asarray(rhs, dtype=np.float64))
 
-
-def solve_spd(H: sp.spmatrix, rhs: np.ndarray) -> np.ndarray:
-    """x with H x = rhs for a sparse symmetric positive definite H."""
-    return SpdSolver().solve(H, rhs)
