@@ -9,6 +9,8 @@ length that varies smoothly with the true pose), this measures in one run:
   they come from the cache), and how far the map lies from the wander's truth
   (ATE: a fast build of a broken map is no win);
 * the peak memory of that build (ru_maxrss of a child process per size);
+* the same build with scipy's SuperLU in place of CHOLMOD for every sparse
+  solve, the baseline of the solver choice in the same run;
 * localization + next action per picture of the pose navigator, next to the
   thesis navigator (``Navigator``, 256 cluster states, belief filter) in the same
   run, both on appearance vectors (PHOG excluded, as in the issue's target).
@@ -68,7 +70,10 @@ def synthetic_run(n: int, seed: int = 0, size_mm: float = 12000.0):
     return odometry, truth, actions, blocked, raw.astype(np.float32)
 
 
-def build(n: int) -> dict:
+def build(n: int, solver: str = "cholmod") -> dict:
+    if solver == "superlu":
+        from brain.learning import sparse_cholesky
+        sparse_cholesky.SpdSolver.solve = lambda self, H, rhs: sparse_cholesky.lu_solve(H, rhs)
     odometry, truth, actions, blocked, appearances = synthetic_run(n)
     segment = segments_of(np.zeros(n), np.arange(n))
     data = MapInput(appearances, odometry, segment, actions, blocked, AppearanceSettings())
@@ -131,19 +136,28 @@ def main() -> None:
     args = parser.parse_args()
     if args.child:
         kind, n = args.child.split(":")
-        print(json.dumps(build(int(n)) if kind == "build" else per_picture(int(n))))
+        if kind == "step":
+            print(json.dumps(per_picture(int(n))))
+        else:
+            print(json.dumps(build(int(n), solver=kind.split("-")[1])))
         return
     rows = []
     for n in (int(s) for s in args.sizes.split(",")):
         row = {}
-        for kind in ("build", "step"):
+        for kind in ("build-cholmod", "build-superlu", "step"):
             done = subprocess.run([sys.executable, __file__, "--child", f"{kind}:{n}"], capture_output=True,
                                   text=True, check=True)
-            row.update(json.loads(done.stdout.strip().splitlines()[-1]))
+            measured = json.loads(done.stdout.strip().splitlines()[-1])
+            if kind == "build-superlu":
+                measured = {"superlu_build_s": measured["build_s"], "superlu_peak_rss_mb": measured["peak_rss_mb"],
+                            "superlu_map_ate_mm": measured["map_ate_mm"]}
+            row.update(measured)
         rows.append(row)
         print(f"{n:6d} pictures: map built in {row['build_s']:.1f} s (peak {row['peak_rss_mb']:.0f} MB, "
               f"{row['loop_closures']} loop closures, ATE {row['map_ate_mm']:.0f} mm, "
-              f"heading {row['map_heading_deg']:.1f} deg); per picture: pose navigator {row['pose_navigator_ms']:.2f} ms, "
+              f"heading {row['map_heading_deg']:.1f} deg; with SuperLU in CHOLMOD's place {row['superlu_build_s']:.1f} s, "
+              f"peak {row['superlu_peak_rss_mb']:.0f} MB, ATE {row['superlu_map_ate_mm']:.0f} mm); "
+              f"per picture: pose navigator {row['pose_navigator_ms']:.2f} ms, "
               f"thesis navigator {row['thesis_navigator_ms']:.2f} ms "
               f"({row['pose_navigator_ms'] / row['thesis_navigator_ms']:.1f}x)")
     if args.json:
