@@ -149,9 +149,12 @@ def candidate_matches(data: MapInput, settings: MapSettings) -> tuple[np.ndarray
     index = np.arange(len(segment))
 
     def exclude(rows: np.ndarray, squared: np.ndarray) -> None:
-        near = (segment[rows][:, None] == segment[None, :]) & \
-               (np.abs(rows[:, None] - index[None, :]) <= settings.exclude_steps)
-        squared[near] = np.inf
+        # Only the band within exclude_steps of each row can be excluded: index that, not a (rows, N) mask.
+        columns = rows[:, None] + np.arange(-settings.exclude_steps, settings.exclude_steps + 1)[None, :]
+        inside = (columns >= 0) & (columns < len(segment))
+        line, columns = np.nonzero(inside)[0], columns[inside]
+        same = segment[rows[line]] == segment[columns]
+        squared[line[same], columns[same]] = np.inf
 
     searched = data.searched
     wanted = max(settings.neighbours, settings.compass_neighbours if data.appearance is not None else 0)
