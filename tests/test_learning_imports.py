@@ -5,24 +5,15 @@ top or inside a function."""
 
 from __future__ import annotations
 
-import ast
 import sys
 from pathlib import Path
 
 import pytest
 
+from tests.import_scan import imported_modules
+
 LEARNING = Path(__file__).resolve().parent.parent / "brain" / "learning"
 NUMERICAL = {"numpy", "scipy", "cv2", "cvxopt"}
-
-
-def imported_modules(source: str) -> set[str]:
-    modules = set()
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.Import):
-            modules.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            modules.add(node.module)
-    return modules
 
 
 def foreign(modules: set[str]) -> set[str]:

@@ -3,23 +3,18 @@ imports them, at the top or inside a function."""
 
 from __future__ import annotations
 
-import ast
 from pathlib import Path
 
 import pytest
+
+from tests.import_scan import imported_modules
 
 SIM = Path(__file__).resolve().parent.parent / "sim"
 FORBIDDEN = ("brain", "body", "behaviors", "sensors")
 
 
 def imported_packages(source: str) -> set[str]:
-    packages = set()
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.Import):
-            packages.update(alias.name.split(".")[0] for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            packages.add(node.module.split(".")[0])
-    return packages
+    return {module.split(".")[0] for module in imported_modules(source)}
 
 
 @pytest.mark.parametrize("path", sorted(SIM.rglob("*.py")), ids=lambda p: str(p.relative_to(SIM)))
